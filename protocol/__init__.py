@@ -19,7 +19,16 @@ from .messages import (
     request_id_of,
 )
 from .status import ErrorCode, PlanStatus, code_of, with_detail
-from .world import AttachedObject, CollisionObject, Mesh, Octomap, Pose, Primitive, WorldUpdate, parse_world_update
+from .world import (
+    AttachedObject,
+    CollisionObject,
+    Mesh,
+    Octomap,
+    Pose,
+    Primitive,
+    WorldUpdate,
+    parse_world_update,
+)
 
 __all__ = [
     "ENDPOINTS", "PLANNER_IDS", "AttachedObject", "CollisionObject", "Envelope", "ErrorCode", "Incoming",

@@ -231,12 +231,13 @@ def _mesh(value: Any, pose: Pose, where: str, budget: _Budget) -> Mesh:
 
 
 def _shapes(obj: Mapping[str, Any], kind: str, where: str) -> tuple[list[Any], list[Pose]]:
-    shapes = _list(obj.get(f"{kind}s"), f"{where}.{kind}s", MAX_SHAPES_PER_OBJECT)
+    plural = {"primitive": "primitives", "mesh": "meshes"}[kind]
+    shapes = _list(obj.get(plural), f"{where}.{plural}", MAX_SHAPES_PER_OBJECT)
     raw_poses = _list(obj.get(f"{kind}_poses"), f"{where}.{kind}_poses", MAX_SHAPES_PER_OBJECT)
     if not shapes and obj.get("operation") in ("move", 3):
         return [], [parse_pose(p, f"{where}.{kind}_poses[{i}]") for i, p in enumerate(raw_poses)]
     if raw_poses and len(raw_poses) != len(shapes):
-        raise _invalid(where, f"{len(shapes)} {kind}s but {len(raw_poses)} {kind}_poses")
+        raise _invalid(where, f"{len(shapes)} {plural} but {len(raw_poses)} {kind}_poses")
     poses = [parse_pose(p, f"{where}.{kind}_poses[{i}]") for i, p in enumerate(raw_poses)]
     return shapes, poses or [IDENTITY] * len(shapes)
 

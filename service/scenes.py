@@ -13,7 +13,14 @@ from collections import OrderedDict
 from collections.abc import Collection
 from dataclasses import dataclass, replace
 
-from plansidecar.protocol import AttachedObject, CollisionObject, Octomap, PlanStatus, ProtocolError, WorldUpdate
+from plansidecar.protocol import (
+    AttachedObject,
+    CollisionObject,
+    Octomap,
+    PlanStatus,
+    ProtocolError,
+    WorldUpdate,
+)
 from plansidecar.protocol.limits import MAX_COLLISION_OBJECTS, MAX_MESH_TRIANGLES, MAX_SCENES
 
 _versions = itertools.count(1)

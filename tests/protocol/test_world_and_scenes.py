@@ -1,0 +1,141 @@
+"""World updates: MoveIt PlanningScene diffs parsed all-or-nothing and applied to named scenes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from plansidecar.protocol import PlanStatus, ProtocolError, parse_world_update
+from plansidecar.service.scenes import SceneStore
+
+FRAMES = ("base", "link1", "hand")
+DATA = Path(__file__).resolve().parents[1] / "data" / "mbm"
+
+
+def box(obj_id: str, x: float = 0.5, **extra: object) -> dict:
+    return {"id": obj_id, "primitives": [{"type": "box", "dimensions": [0.1, 0.2, 0.3]}],
+            "primitive_poses": [{"position": [x, 0, 0], "orientation": [0, 0, 0, 1]}], **extra}
+
+
+def test_every_mbm_world_is_accepted_verbatim() -> None:
+    files = sorted(DATA.glob("*.json"))
+    assert files, "tests/data/mbm holds the MBM problem samples"
+    for path in files:
+        for problem in json.loads(path.read_text())["problems"]:
+            update = parse_world_update(problem["world"])
+            assert update.collision_objects
+
+
+def test_pose_dict_form_and_ros_order_agree() -> None:
+    listed = parse_world_update({"collision_objects": [box("a")]})
+    as_dicts = parse_world_update({"collision_objects": [{
+        "id": "a", "primitives": [{"type": "box", "dimensions": [0.1, 0.2, 0.3]}],
+        "primitive_poses": [{"position": {"x": 0.5, "y": 0, "z": 0},
+                             "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}]}]})
+    assert listed == as_dicts
+
+
+@pytest.mark.parametrize(
+    ("obj", "words"),
+    [
+        ({"id": "a", "primitives": [{"type": "torus", "dimensions": [1]}]}, "torus"),
+        ({"id": "a", "primitives": [{"type": "box", "dimensions": [1, 1]}]}, "expected 3"),
+        ({"id": "a", "primitives": [{"type": "sphere", "dimensions": [-0.1]}]}, "positive"),
+        ({"id": "a", "primitives": [{"type": "box", "dimensions": [1e9, 1, 1]}]}, "exceeds"),
+        ({"id": "a", "primitives": [{"type": "sphere", "dimensions": [float("nan")]}]}, "finite"),
+        ({"id": "a", "meshes": [{"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "triangles": [[0, 1, 3]]}]},
+         "out of range"),
+        ({"id": "a", "primitives": [{"type": "sphere", "dimensions": [0.1]}], "primitive_poses": []}, None),
+        ({"id": "a"}, "at least one"),
+        ({"id": "a", "operation": "explode", "primitives": [{"type": "sphere", "dimensions": [0.1]}]}, "explode"),
+    ],
+)
+def test_bad_objects_are_refused_naming_the_object(obj: dict, words: str | None) -> None:
+    if words is None:  # an empty pose list means "identity poses", not an error
+        parse_world_update({"collision_objects": [obj]})
+        return
+    with pytest.raises(ProtocolError) as err:
+        parse_world_update({"collision_objects": [obj]})
+    assert err.value.code == PlanStatus.INVALID_REQUEST
+    assert "'a'" in err.value.detail and words in err.value.detail
+
+
+def test_diff_add_move_remove_and_append() -> None:
+    store = SceneStore(FRAMES)
+    store.update("default", parse_world_update({"collision_objects": [box("a"), box("b")]}))
+    moved = store.update("default", parse_world_update({"collision_objects": [
+        {"id": "a", "operation": "move", "primitive_poses": [{"position": [0.9, 0, 0]}]}]}))
+    assert moved.objects[0].primitives[0].pose.position == (0.9, 0.0, 0.0)
+    appended = store.update("default", parse_world_update({"collision_objects": [
+        {"id": "b", "operation": "append", "primitives": [{"type": "sphere", "dimensions": [0.1]}]}]}))
+    assert [len(o.primitives) for o in appended.objects] == [1, 2]
+    removed = store.update("default", parse_world_update({"collision_objects": [{"id": "a", "operation": "remove"}]}))
+    assert removed.object_ids == ("b",)
+
+
+def test_is_diff_false_replaces_the_world_and_an_empty_list_clears_it() -> None:
+    store = SceneStore(FRAMES)
+    store.update("default", parse_world_update({"collision_objects": [box("a"), box("b")]}))
+    replaced = store.update("default", parse_world_update({"is_diff": False, "collision_objects": [box("c")]}))
+    assert replaced.object_ids == ("c",)
+    cleared = store.update("default", parse_world_update({"is_diff": False, "collision_objects": []}))
+    assert cleared.object_ids == ()
+
+
+def test_a_bad_update_leaves_the_scene_exactly_as_it_was() -> None:
+    store = SceneStore(FRAMES)
+    before = store.update("default", parse_world_update({"collision_objects": [box("a")]}))
+    with pytest.raises(ProtocolError, match="frame_id"):
+        store.update("default", parse_world_update({"collision_objects": [
+            {"id": "a", "operation": "remove"}, box("z", header={"frame_id": "nowhere"})]}))
+    with pytest.raises(ProtocolError, match="move"):
+        store.update("default", parse_world_update({"collision_objects": [
+            {"id": "a", "operation": "remove"}, {"id": "ghost", "operation": "move", "pose": {}}]}))
+    assert store.get("default") == before
+
+
+def test_every_change_gets_a_new_version_and_reads_do_not() -> None:
+    store = SceneStore(FRAMES)
+    first = store.update("default", parse_world_update({"collision_objects": [box("a")]}))
+    assert store.get("default").version == first.version
+    second = store.update("default", parse_world_update({"collision_objects": [box("a", x=0.6)]}))
+    assert second.version > first.version
+
+
+def test_named_scenes_are_independent() -> None:
+    store = SceneStore(FRAMES)
+    store.update("alice", parse_world_update({"collision_objects": [box("a")]}))
+    store.update("bob", parse_world_update({"collision_objects": [box("b")]}))
+    assert store.get("alice").object_ids == ("a",)
+    assert store.get("bob").object_ids == ("b",)
+
+
+def test_least_recently_used_scene_is_evicted_past_the_limit() -> None:
+    store = SceneStore(FRAMES, max_scenes=2)
+    store.update("s1", parse_world_update({"collision_objects": [box("a")]}))
+    store.update("s2", parse_world_update({"collision_objects": [box("a")]}))
+    store.get("s1")
+    store.update("s3", parse_world_update({"collision_objects": [box("a")]}))
+    assert len(store) == 2
+    assert store.get("s1").object_ids == ("a",)
+    assert store.get("s2").object_ids == ()  # evicted, so it starts empty again
+
+
+def test_attaching_takes_the_object_out_of_the_world() -> None:
+    store = SceneStore(FRAMES)
+    store.update("default", parse_world_update({"collision_objects": [box("cup")]}))
+    scene = store.update("default", parse_world_update({"attached_collision_objects": [
+        {"link_name": "hand", "object": box("cup"), "touch_links": ["hand"]}]}))
+    assert scene.object_ids == ()
+    assert [a.object.id for a in scene.attached] == ["cup"]
+    with pytest.raises(ProtocolError, match="link_name"):
+        store.update("default", parse_world_update({"attached_collision_objects": [
+            {"link_name": "nowhere", "object": box("mug")}]}))
+
+
+def test_mesh_budget_is_enforced_over_the_whole_update() -> None:
+    big = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "triangles": [[0, 1, 2]] * 150_000}
+    with pytest.raises(ProtocolError, match="triangles"):
+        parse_world_update({"collision_objects": [{"id": "a", "meshes": [big]}, {"id": "b", "meshes": [big]}]})
