@@ -1,0 +1,1 @@
+"""Other planners run on the same problems, for side-by-side numbers."""
