@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
 from dataclasses import asdict, fields
 from typing import Any
 
@@ -36,3 +38,22 @@ def load_kinematics(spec: RobotSpec) -> Any:
         return load(resolve(spec))
     except RobotSpecError as exc:
         raise RobotLoadError(str(exc)) from None
+
+
+def add_robot_arguments(parser: Any, *, what: str) -> None:
+    """The robot-choosing flags, named as ``plansidecar serve`` names them."""
+    parser.add_argument("--robot", default=None, metavar="NAME",
+                        help=f"built-in robot {what} (default: $PLANSIDECAR_ROBOT, else panda)")
+    parser.add_argument("--urdf", default=None, metavar="FILE", help="a custom robot's URDF instead of --robot")
+    parser.add_argument("--srdf", default=None, metavar="FILE", help="its SRDF (groups, disabled collisions)")
+    parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                        help="folder that package:// mesh URIs resolve against (repeatable)")
+    parser.add_argument("--robot-config", default=None, metavar="YAML",
+                        help="a custom robot's YAML config (urdf, srdf, package_dirs, limits, aliases)")
+
+
+def spec_from_args(args: Any, env: Mapping[str, str] | None = None) -> RobotSpec:
+    env = os.environ if env is None else env
+    name = args.robot or env.get("PLANSIDECAR_ROBOT") or "panda"
+    return RobotSpec(name=name, urdf=args.urdf, srdf=args.srdf, package_dirs=tuple(args.package_dir),
+                     config=args.robot_config)
