@@ -1,0 +1,93 @@
+"""What the operator chose for one server: address, robot, pool size, limits, auth."""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+from dataclasses import dataclass, field
+
+from plansidecar.protocol.limits import MAX_MESSAGE_BYTES, MAX_PLANNING_TIME_S
+
+from ..planning.api import RobotSpec
+
+
+class ConfigError(ValueError):
+    """A configuration the server refuses to start with (printed as one line)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ServerConfig:
+    host: str = "127.0.0.1"
+    """Interface to bind; loopback unless the operator says otherwise."""
+    port: int = 5556
+    robot: RobotSpec = field(default_factory=RobotSpec)
+    workers: int | None = None
+    """Worker processes; None: one per CPU core."""
+    api_token: str | None = field(default=None, repr=False)
+    """Every request must carry it when set. Never logged (kept out of repr)."""
+    insecure: bool = False
+    """Allow a non-loopback bind without a token."""
+    max_queue: int = 64
+    """Plan requests waiting for a worker; one more is refused with ``overloaded`` at once."""
+    max_message_bytes: int = MAX_MESSAGE_BYTES
+    """ZMQ_MAXMSGSIZE: ZMQ drops (and disconnects) a peer sending a larger frame."""
+    default_planning_time_s: float = 5.0
+    """Planning budget for a request without ``allowed_planning_time``."""
+    max_planning_time_s: float = MAX_PLANNING_TIME_S
+    """Cap on any request's planning budget."""
+    deadline_margin_s: float = 3.0
+    """Added to the planning budget for setup and time parameterization; past it: ``timed_out``."""
+    shutdown_timeout_s: float = 30.0
+    """On SIGTERM, how long in-flight requests may take before they get ``shutting_down``."""
+    worker_start_timeout_s: float = 120.0
+    """How long a worker may take to load the robot."""
+    bad_token_limit: int = 10
+    """Bad tokens accepted from one peer address per window before it gets ``rate_limited``."""
+    bad_token_window_s: float = 10.0
+    log_level: str = "INFO"
+
+    @property
+    def endpoint(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"tcp://{host}:{self.port}"
+
+    @property
+    def ipv6(self) -> bool:
+        return ":" in self.host
+
+    @property
+    def worker_count(self) -> int:
+        return self.workers if self.workers is not None else (os.cpu_count() or 1)
+
+    @property
+    def loopback(self) -> bool:
+        if self.host == "localhost":
+            return True
+        try:
+            return ipaddress.ip_address(self.host).is_loopback
+        except ValueError:
+            return False  # a hostname or interface name: assume it is reachable from outside
+
+    def validate(self) -> None:
+        """Raise ConfigError for a configuration that must not run."""
+        if not 0 < self.port < 65536:
+            raise ConfigError(f"port {self.port} outside 1..65535")
+        if self.worker_count < 1:
+            raise ConfigError("--workers must be at least 1")
+        if self.max_queue < 0:
+            raise ConfigError("--max-queue must be >= 0")
+        if self.max_message_bytes < 1024:
+            raise ConfigError("--max-message-bytes must be at least 1024")
+        if not 0 < self.default_planning_time_s <= self.max_planning_time_s:
+            raise ConfigError(f"--default-planning-time must be in (0, {self.max_planning_time_s}] s")
+        if self.api_token is not None and not self.api_token:
+            raise ConfigError("the api token is empty")
+        if not self.loopback and not self.api_token and not self.insecure:
+            raise ConfigError(
+                f"refusing to bind {self.host} (not loopback) without an api token; "
+                "set PLANSIDECAR_API_TOKEN or --api-token, or pass --insecure")
+
+    def budget_s(self, allowed_planning_time: float | None) -> float:
+        """The planning budget of one request, in seconds."""
+        wanted = allowed_planning_time if allowed_planning_time is not None else self.default_planning_time_s
+        return min(wanted, self.max_planning_time_s)

@@ -1,0 +1,174 @@
+"""The running server: ``startup()``, ``main_loop()``, ``shutdown()``, as uvicorn does it.
+
+Signal handlers only set ``should_exit`` (a second signal sets ``force_exit``). Shutdown then
+answers every new request ``shutting_down``, waits (bounded) for the accepted plans, answers
+those still open ``shutting_down``, stops the workers, and flushes the socket.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import signal
+import sys
+from typing import Any
+
+import zmq
+import zmq.asyncio
+
+from plansidecar.protocol import ErrorCode, encode, error_reply, split_frames
+
+from .auth import TokenGate
+from .config import ConfigError, ServerConfig
+from .dispatch import Dispatcher
+from .handlers import Handlers
+from .state import ServerState
+from .workers import WorkerPool, WorkerStartError
+
+logger = logging.getLogger("plansidecar.server")
+
+SEND_LINGER_MS = 1000
+"""How long closing the socket may wait to flush replies already queued."""
+
+
+class Server:
+    def __init__(self, config: ServerConfig) -> None:
+        self.config = config
+        self.state = ServerState()
+        self.should_exit = False
+        self.force_exit = False
+        self._exit = asyncio.Event()
+        self._force = asyncio.Event()
+        self._context: zmq.asyncio.Context | None = None
+        self._socket: zmq.asyncio.Socket | None = None
+        self._pool: WorkerPool | None = None
+        self._dispatcher: Dispatcher | None = None
+        self._receiver: asyncio.Task[None] | None = None
+
+    async def serve(self) -> int:
+        """Run until SIGTERM/SIGINT; 0 after a clean drain, 1 if startup failed or exit was forced."""
+        self._install_signal_handlers()
+        try:
+            await self.startup()
+        except (ConfigError, WorkerStartError) as exc:
+            print(f"plansidecar serve: {exc}", file=sys.stderr)
+            await self._close()
+            return 1
+        await self.main_loop()
+        await self.shutdown()
+        return 1 if self.force_exit else 0
+
+    async def startup(self) -> None:
+        config = self.config
+        config.validate()
+        if not config.loopback and not config.api_token:
+            logger.warning("serving %s without an api token (--insecure): anyone who reaches it may plan",
+                           config.endpoint)
+        self._bind()  # before loading workers, so a taken port fails at once
+        self._pool = WorkerPool(config.robot, config.worker_count, config.max_queue, log_level=config.log_level)
+        info = await self._pool.start(config.worker_start_timeout_s)
+        handlers = Handlers(config, self._pool, info, self.state)
+        gate = TokenGate(config.api_token, config.bad_token_limit, config.bad_token_window_s)
+        self._dispatcher = Dispatcher(handlers, gate, self.state, self._send, config.max_message_bytes)
+        self._receiver = asyncio.get_running_loop().create_task(self._receive())
+        print(f"plansidecar: serving {info.name} on {config.endpoint} with {config.worker_count} workers"
+              f"{' (api token required)' if gate.enabled else ''}", flush=True)
+        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s", info.name, config.endpoint,
+                    config.worker_count, config.max_queue, gate.enabled)
+
+    async def main_loop(self) -> None:
+        await self._exit.wait()
+
+    async def shutdown(self) -> None:
+        logger.info("shutting down: %d plan requests in flight", len(self.state.plan_tasks))
+        if self._dispatcher is not None:
+            self._dispatcher.closing = True
+        pending = set(self.state.plan_tasks)
+        if pending and not self.force_exit:
+            drained = asyncio.gather(*pending, return_exceptions=True)
+            force = asyncio.ensure_future(self._force.wait())
+            await asyncio.wait({drained, force}, timeout=self.config.shutdown_timeout_s,
+                               return_when=asyncio.FIRST_COMPLETED)
+            force.cancel()
+        if self._pool is not None:
+            # Whatever is still open gets its one reply now.
+            self._pool.fail_all(error_reply(ErrorCode.SHUTTING_DOWN, "server stopped before the plan finished"))
+        if self.state.plan_tasks:
+            await asyncio.wait(set(self.state.plan_tasks), timeout=1.0)
+        await self._close()
+        logger.info("stopped after %d requests", self.state.requests)
+
+    def handle_exit(self, signum: int) -> None:
+        if self.should_exit:
+            self.force_exit = True
+            self._force.set()
+        self.should_exit = True
+        self._exit.set()
+        logger.info("received %s%s", signal.Signals(signum).name, " again: forcing exit" if self.force_exit else "")
+
+    # -- parts ----------------------------------------------------------------------------------------
+
+    def _install_signal_handlers(self) -> None:
+        loop = asyncio.get_running_loop()
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(signum, self.handle_exit, signum)
+
+    def _bind(self) -> None:
+        config = self.config
+        self._context = zmq.asyncio.Context()
+        sock = self._context.socket(zmq.ROUTER)
+        sock.setsockopt(zmq.ROUTER_MANDATORY, 0)  # a reply to a vanished peer is dropped, not an error
+        sock.setsockopt(zmq.MAXMSGSIZE, config.max_message_bytes)
+        sock.setsockopt(zmq.LINGER, SEND_LINGER_MS)
+        if config.ipv6:
+            sock.setsockopt(zmq.IPV6, 1)
+        try:
+            sock.bind(config.endpoint)
+        except zmq.ZMQError as exc:
+            sock.close(0)
+            raise ConfigError(f"cannot bind {config.endpoint}: {exc}") from exc
+        self._socket = sock
+
+    def _send(self, frames: list[bytes]) -> None:
+        if self._socket is None or self._socket.closed:
+            return
+        try:
+            future = self._socket.send_multipart(frames)
+        except zmq.ZMQError as exc:
+            logger.warning("reply not sent: %s", exc)
+            return
+        future.add_done_callback(_log_send_failure)
+
+    async def _receive(self) -> None:
+        assert self._socket is not None and self._dispatcher is not None
+        while True:
+            try:
+                frames = await self._socket.recv_multipart(copy=False)
+            except zmq.ZMQError as exc:
+                if self._socket.closed:
+                    return
+                logger.warning("receive failed: %s", exc)
+                continue
+            try:
+                self._dispatcher.on_message(frames)
+            except Exception:  # noqa: BLE001 - a bug must still leave the peer one reply
+                logger.exception("dispatch failed")
+                envelope = split_frames([f.bytes for f in frames]).envelope
+                self._send(envelope.reply(encode(error_reply(ErrorCode.INTERNAL_ERROR, "server"))))
+
+    async def _close(self) -> None:
+        if self._receiver is not None:
+            self._receiver.cancel()
+            await asyncio.gather(self._receiver, return_exceptions=True)
+        if self._pool is not None:
+            await self._pool.stop(2.0)
+        if self._socket is not None:
+            await asyncio.sleep(0)  # let replies queued this tick reach the socket
+            self._socket.close(SEND_LINGER_MS)
+        if self._context is not None:
+            self._context.term()
+
+
+def _log_send_failure(future: asyncio.Future[Any]) -> None:
+    if not future.cancelled() and future.exception() is not None:
+        logger.warning("reply not sent: %s", future.exception())

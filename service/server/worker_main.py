@@ -1,0 +1,114 @@
+"""The loop a worker process runs: load the robot once, then plan one job at a time.
+
+Messages on the pipe (pickled tuples; the pipe joins two of our own processes only, nothing
+from the network is unpickled):
+
+* worker -> server: ``("ready", RobotInfo)`` once loaded, or ``("failed", detail)`` and exit;
+  then per job ``("done", job_id, reply, end_state, log)`` or ``("error", job_id, detail)``
+  when the core raised.
+* server -> worker: ``("plan", job_id, epoch, PlanJob)``; ``("stop",)``.
+
+A worker ignores SIGINT and SIGTERM: the server decides when it stops (after draining) and
+kills it outright when a plan overruns. It dies with the server (PR_SET_PDEATHSIG) and leaves
+through ``os._exit`` so native libraries print nothing at interpreter exit.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import sys
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+from plansidecar.protocol import encode
+
+from ..planning.api import PlanningCore, RobotSpec
+from . import log
+
+logger = logging.getLogger("plansidecar.worker")
+
+
+def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
+    """Entry point of a worker process (multiprocessing spawn target)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _die_with_parent()
+    log.setup(log_level)
+    code = 0
+    try:
+        _serve(conn, spec, index)
+    except BaseException:  # noqa: BLE001 - the process ends here either way; say why
+        logger.exception("worker %d stopped by an error", index)
+        code = 1
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
+def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
+    try:
+        from plansidecar.service.planning import load_core
+
+        core: PlanningCore = load_core(spec)
+    except Exception as exc:  # noqa: BLE001 - reported to the server, which refuses to start
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", core.info))
+    epoch: int | None = None
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return  # the server is gone
+        if message[0] == "stop":
+            return
+        _, job_id, job_epoch, job = message
+        if epoch is not None and job_epoch != epoch:
+            core.reset()
+        epoch = job_epoch
+        try:
+            outcome = core.plan(job)
+            reply = plain(outcome.reply)
+            encode(reply)  # fail here, not in the server, if something is not wire-safe
+            end_state = None if outcome.end_state is None else tuple(float(v) for v in outcome.end_state)
+            answer: tuple[Any, ...] = ("done", job_id, reply, end_state, plain(outcome.log))
+        except Exception as exc:  # noqa: BLE001 - one bad plan must not take the worker down
+            logger.error("worker %d: plan job %d raised\n%s", index, job_id, traceback.format_exc())
+            answer = ("error", job_id, type(exc).__name__)
+        conn.send(answer)
+
+
+def plain(value: Any) -> Any:
+    """Plain msgpack-able values (numpy arrays and scalars become lists and numbers)."""
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if isinstance(value, str | bytes | bool | int | float) or value is None:
+        return value
+    if hasattr(value, "tolist"):
+        return plain(value.tolist())
+    if hasattr(value, "item"):
+        return value.item()
+    return str(value)
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when the server process dies."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGKILL)
+    except (OSError, AttributeError):
+        return
+    import multiprocessing
+
+    parent = multiprocessing.parent_process()
+    if parent is not None and os.getppid() != parent.pid:  # the server died before prctl took effect
+        os._exit(1)
