@@ -1,28 +1,361 @@
-"""The planning core a worker process runs: one robot, many plan jobs."""
+"""The planning core a worker process runs: one robot, many plan jobs.
+
+A plan goes through these stages, each timed in the reply's ``timings`` (seconds):
+``setup_s`` (start state, scene geometry, checks of start and goal), ``ik_s`` (pose goals),
+``plan_s`` (OMPL, skipped when the straight motion is free), ``simplify_s``,
+``time_parameterize_s`` and ``validate_s`` (the gate and any repair, see :mod:`.gate`).
+
+Repair ladder when the gate refuses the timed trajectory: the spline through the path
+densified x2, then x4 (a denser spline hugs the checked segments), then the polyline with a
+stop at every corner (exactly on the checked segments), then one replan with a fresh seed.
+Nothing that fails the gate is ever returned.
+"""
 
 from __future__ import annotations
 
-from plansidecar.protocol import PlanStatus, plan_failure
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from plansidecar.protocol import PlanRequest, PlanStatus, plan_failure
+from plansidecar.protocol.limits import MAX_PLANNING_TIME_S, MAX_TRAJECTORY_ROWS
 
 from .api import PlanJob, PlanOutcome, RobotInfo, RobotSpec
-from .model import Kinematics, load_kinematics
+from .checker import Checker, Prefilter
+from .gate import gate
+from .ik import IkSolver, pose_error, pose_to_se3
+from .model import Group, Kinematics, body_frame_id, load_kinematics
+from .planner import OmplProblem, available_planners
+from .robot_geometry import RobotGeometry, load_robot_geometry
+from .scene_geometry import World, build_world, uses_link_frames
+from .timing import TimingError, densify, sample, stop_at_corners, toppra_spline
+
+DEFAULT_PLANNING_TIME_S = 1.0
+DEFAULT_SAMPLE_DT_S = 0.02
+IK_SOLUTIONS = 4
+"""Collision-free goal configurations handed to the planner for a pose goal."""
+IK_TIME_SHARE = 0.3
+"""Part of the plan's time budget IK may use."""
+START_TOLERANCE_RAD = 1e-3
+"""A start this close outside a joint limit is clamped onto it (encoders read slightly past limits)."""
+WORLD_CACHE_SIZE = 16
+"""Built scenes kept per core (least recently used dropped first)."""
+
+
+class PlanFailed(Exception):
+    def __init__(self, status: str, detail: str | None = None) -> None:
+        super().__init__(status, detail)
+        self.status = status
+        self.detail = detail
+
+
+@dataclass(slots=True)
+class _Timer:
+    stages: dict[str, float]
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.stages[stage] = self.stages.get(stage, 0.0) + seconds
+
+
+def _names(pair: tuple[str, str] | None) -> str:
+    return f"{pair[0]}/{pair[1]}" if pair else "unknown bodies"
 
 
 class Core:
-    """Implements :class:`~.api.PlanningCore` for one loaded robot."""
+    """Implements :class:`~.api.PlanningCore` for one loaded robot (single-threaded use)."""
 
-    def __init__(self, kinematics: Kinematics) -> None:
+    def __init__(self, kinematics: Kinematics, robot: RobotGeometry, prefilter_factory: Any = None) -> None:
         self.kinematics = kinematics
+        self.robot = robot
         self.info: RobotInfo = kinematics.info
+        self.planners = available_planners()
+        self.prefilter_factory = prefilter_factory
+        """Optional ``(kinematics, world) -> Prefilter`` (a conservative fast test, see checker.py)."""
+        self._worlds: OrderedDict[tuple, World] = OrderedDict()
+        self._checkers: OrderedDict[tuple, Checker] = OrderedDict()
+        self._ik: dict[tuple[str, int], IkSolver] = {}
 
+    # -- public ---------------------------------------------------------------------------------
     def plan(self, job: PlanJob) -> PlanOutcome:
-        return PlanOutcome(plan_failure(PlanStatus.PLANNING_FAILED, "not_implemented"))
+        t_begin = time.perf_counter()
+        timer = _Timer({})
+        req = job.request
+        try:
+            reply, end = self._plan(job, req, timer, t_begin)
+        except PlanFailed as e:
+            reply, end = plan_failure(e.status, e.detail), None
+        total = time.perf_counter() - t_begin
+        reply["planning_time_s"] = total
+        reply["timings"] = {k: round(v, 6) for k, v in timer.stages.items()}
+        reply["planner_id"] = req.planner_id
+        log = {"planner_id": req.planner_id, "status": reply["status"], "time_s": round(total, 6),
+               **{k: round(v, 6) for k, v in timer.stages.items()}}
+        return PlanOutcome(reply, end, log)
 
     def reset(self) -> None:
-        pass
+        self._worlds.clear()
+        self._checkers.clear()
+
+    # -- stages ---------------------------------------------------------------------------------
+    def _plan(self, job: PlanJob, req: PlanRequest, timer: _Timer, t_begin: float
+              ) -> tuple[dict[str, Any], tuple[float, ...] | None]:
+        kin = self.kinematics
+        budget_s = min(req.allowed_planning_time or DEFAULT_PLANNING_TIME_S, MAX_PLANNING_TIME_S)
+        if job.time_budget_s:
+            budget_s = min(budget_s, job.time_budget_s)
+        deadline = t_begin + budget_s
+        if req.planner_id not in self.planners:
+            raise PlanFailed(PlanStatus.INVALID_REQUEST,
+                             f"planner_id {req.planner_id!r} is not available ({', '.join(self.planners)})")
+        group = kin.group(req.planning_group)
+        if group is None:
+            known = ", ".join(sorted({n for g in self.info.groups for n in (g.name, *g.aliases)}))
+            raise PlanFailed(PlanStatus.UNKNOWN_PLANNING_GROUP, f"{req.planning_group!r}; known: {known}")
+
+        t = time.perf_counter()
+        q_start_full = self._start_state(job, req, group)
+        checker = self._checker(job, group, q_start_full)
+        start = q_start_full[group.q_index].copy()
+        if not checker.state_valid(start):
+            raise PlanFailed(PlanStatus.START_STATE_IN_COLLISION, _names(checker.first_collision(start)))
+        rng = np.random.default_rng(job.seed)
+        pose_target = None
+        pose_frame = group.tip_frame
+        goals: list[np.ndarray]
+        if req.target_joints is not None:
+            goals = [self._joint_goal(req, group, start)]
+            if not checker.state_valid(goals[0]):
+                raise PlanFailed(PlanStatus.GOAL_IN_COLLISION, _names(checker.first_collision(goals[0])))
+            timer.add("setup_s", time.perf_counter() - t)
+        elif req.target_pose is not None:
+            timer.add("setup_s", time.perf_counter() - t)
+            t = time.perf_counter()
+            pose_frame = self._pose_frame(req, group)
+            pose_target = pose_to_se3(req.target_pose)
+            goals = self._ik_goals(req, group, checker, q_start_full, pose_frame, pose_target, rng,
+                                   t_begin + budget_s * IK_TIME_SHARE)
+            timer.add("ik_s", time.perf_counter() - t)
+        else:
+            raise PlanFailed(PlanStatus.INVALID_GOAL, "only target_joints and target_pose goals are supported so far")
+
+        def full(q: np.ndarray) -> tuple[float, ...]:
+            return tuple(float(x) for x in checker.full(q))
+
+        # A goal equal to the start: the one-row trajectory is both.
+        for g in goals:
+            if np.max(np.abs(g - start)) < 1e-9:
+                return self._reply([[0.0, *map(float, start)]], group), full(start)
+
+        vmax = group.velocity * req.max_velocity_scaling_factor
+        amax = group.acceleration * req.max_acceleration_scaling_factor
+        dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
+        problem: OmplProblem | None = None
+        for attempt in range(2):
+            seed = job.seed if attempt == 0 else job.seed + 1_000_003
+            path, problem = self._path(checker, start, goals, req, seed, deadline, timer, problem if attempt else None)
+            t = time.perf_counter()
+            rows = self._timed_rows(path, checker, vmax, amax, dt, timer)
+            timer.add("validate_s", 0.0)
+            if rows is not None:
+                times, q = rows
+                if pose_target is not None:
+                    dp, dr = pose_error(kin, checker.full(q[-1]), pose_frame, pose_target)
+                    if dp > req.position_tolerance or dr > req.orientation_tolerance:
+                        raise PlanFailed(PlanStatus.NO_IK_SOLUTION, "final pose outside tolerance")
+                traj = [[float(ti), *map(float, qi)] for ti, qi in zip(times, q, strict=True)]
+                return self._reply(traj, group), full(q[-1])
+            if time.perf_counter() >= deadline:
+                break
+        if time.perf_counter() >= deadline:
+            raise PlanFailed(PlanStatus.TIMED_OUT, "no trajectory passed the final check within the time budget")
+        raise PlanFailed(PlanStatus.TIME_PARAMETERIZATION_FAILED, "no timed trajectory passed the final check")
+
+    def _reply(self, traj: list[list[float]], group: Group) -> dict[str, Any]:
+        return {"success": True, "status": str(PlanStatus.SUCCESS), "trajectory": traj,
+                "joint_names": list(group.info.joint_names)}
+
+    def _path(self, checker: Checker, start: np.ndarray, goals: list[np.ndarray], req: PlanRequest, seed: int,
+              deadline: float, timer: _Timer, _old: OmplProblem | None) -> tuple[np.ndarray, OmplProblem | None]:
+        t = time.perf_counter()
+        for g in goals:
+            if checker.motion_valid(start, g):
+                timer.add("plan_s", time.perf_counter() - t)
+                return np.stack([start, g]), None
+        problem = OmplProblem(checker, seed)
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0:
+            raise PlanFailed(PlanStatus.TIMED_OUT, "time budget spent before planning")
+        result = problem.plan(start, goals, req.planner_id, remaining * 0.8)
+        timer.add("plan_s", time.perf_counter() - t)
+        if result.path is None:
+            if result.status == "timeout":
+                raise PlanFailed(PlanStatus.TIMED_OUT, f"{req.planner_id} found no path in {remaining * 0.8:.3f} s")
+            raise PlanFailed(PlanStatus.PLANNING_FAILED, f"{req.planner_id} found no path")
+        t = time.perf_counter()
+        path = problem.simplify(result.path, max(0.0, (deadline - t) * 0.5))
+        timer.add("simplify_s", time.perf_counter() - t)
+        return path, problem
+
+    def _timed_rows(self, path: np.ndarray, checker: Checker, vmax: np.ndarray, amax: np.ndarray, dt: float,
+                    timer: _Timer) -> tuple[np.ndarray, np.ndarray] | None:
+        """The first candidate timing that passes the gate (the repair ladder), or None."""
+        from .timing import TOPPRA_LIMIT_MARGIN
+
+        start, goal = path[0], path[-1]
+        candidates = [("spline", 1), ("spline", 2), ("spline", 4), ("corners", 1)]
+        for kind, factor in candidates:
+            t = time.perf_counter()
+            try:
+                if kind == "spline":
+                    pos, duration = toppra_spline(densify(path, factor), vmax * TOPPRA_LIMIT_MARGIN,
+                                                  amax * TOPPRA_LIMIT_MARGIN)
+                else:
+                    pos, duration = stop_at_corners(path, vmax * TOPPRA_LIMIT_MARGIN, amax * TOPPRA_LIMIT_MARGIN)
+                times, q = sample(pos, duration, dt, start, goal, MAX_TRAJECTORY_ROWS)
+            except TimingError as e:
+                timer.add("time_parameterize_s", time.perf_counter() - t)
+                if "exceed the limit" in str(e):
+                    raise PlanFailed(PlanStatus.TIME_PARAMETERIZATION_FAILED, str(e)) from None
+                continue
+            except Exception:  # toppra raises assorted numerical errors on degenerate paths
+                timer.add("time_parameterize_s", time.perf_counter() - t)
+                continue
+            timer.add("time_parameterize_s", time.perf_counter() - t)
+            t = time.perf_counter()
+            why = gate(times, q, checker, vmax, amax)
+            timer.add("validate_s", time.perf_counter() - t)
+            if why is None:
+                return times, q
+        return None
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _start_state(self, job: PlanJob, req: PlanRequest, group: Group) -> np.ndarray:
+        kin = self.kinematics
+        nq = kin.model.nq
+        base = np.array(job.start_state if job.start_state is not None and len(job.start_state) == nq
+                        else kin.home, dtype=float)
+        js = req.joint_state
+        if js is not None:
+            if len(js) == group.dof:
+                base[group.q_index] = js
+            elif len(js) == nq:
+                base = np.array(js, dtype=float)
+            else:
+                raise PlanFailed(PlanStatus.INVALID_REQUEST,
+                                 f"joint_state has {len(js)} values; expected {group.dof} (group "
+                                 f"{group.info.name!r} joints, group order) or {nq} (every joint, model order)")
+        if not np.all(np.isfinite(base)):
+            raise PlanFailed(PlanStatus.INVALID_REQUEST, "joint_state has a non-finite value")
+        lower, upper = kin.model.lowerPositionLimit, kin.model.upperPositionLimit
+        outside = (base < lower - START_TOLERANCE_RAD) | (base > upper + START_TOLERANCE_RAD)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise PlanFailed(PlanStatus.START_STATE_OUT_OF_BOUNDS,
+                             f"{self.info.joint_names[i]} = {base[i]:.6g} outside [{lower[i]:.6g}, {upper[i]:.6g}]")
+        return np.clip(base, lower, upper)
+
+    def _joint_goal(self, req: PlanRequest, group: Group, start: np.ndarray) -> np.ndarray:
+        names = group.info.joint_names
+        unknown = [n for n in req.target_joints if n not in names]
+        if unknown:
+            raise PlanFailed(PlanStatus.INVALID_GOAL,
+                             f"target_joints {unknown} are not joints of group {group.info.name!r} ({', '.join(names)})")
+        goal = start.copy()
+        for n, v in req.target_joints.items():
+            goal[names.index(n)] = float(v)
+        if not np.all(np.isfinite(goal)):
+            raise PlanFailed(PlanStatus.INVALID_GOAL, "target_joints has a non-finite value")
+        outside = (goal < group.lower) | (goal > group.upper)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise PlanFailed(PlanStatus.GOAL_OUT_OF_BOUNDS,
+                             f"{names[i]} = {goal[i]:.6g} outside [{group.lower[i]:.6g}, {group.upper[i]:.6g}]")
+        return goal
+
+    def _pose_frame(self, req: PlanRequest, group: Group) -> int:
+        if req.pose_link is None:
+            return group.tip_frame
+        model = self.kinematics.model
+        if req.pose_link not in self.info.link_names:
+            raise PlanFailed(PlanStatus.INVALID_GOAL, f"pose_link {req.pose_link!r} is not a link of the robot")
+        frame = body_frame_id(model, req.pose_link)
+        first = model.getJointId(group.info.joint_names[0])
+        if first not in model.supports[model.frames[frame].parentJoint]:
+            raise PlanFailed(PlanStatus.INVALID_GOAL,
+                             f"pose_link {req.pose_link!r} is not moved by group {group.info.name!r}")
+        return frame
+
+    def _ik_goals(self, req: PlanRequest, group: Group, checker: Checker, q_full: np.ndarray, frame: int,
+                  target: Any, rng: np.random.Generator, deadline: float) -> list[np.ndarray]:
+        key = (group.info.name, frame)
+        solver = self._ik.get(key)
+        if solver is None:
+            solver = self._ik[key] = IkSolver(self.kinematics, group, frame)
+        free: list[np.ndarray] = []
+        colliding: tuple[str, str] | None = None
+        found = 0
+        attempts_left = 200
+        while len(free) < IK_SOLUTIONS and attempts_left > 0 and time.perf_counter() < deadline:
+            res = solver.solve(target, q_full, req.position_tolerance, req.orientation_tolerance, rng,
+                               IK_SOLUTIONS - len(free), deadline, max_attempts=attempts_left)
+            attempts_left -= res.attempts
+            for q in res.solutions:
+                if any(np.max(np.abs(q - f)) < 0.05 for f in free):
+                    continue
+                found += 1
+                if checker.state_valid(q):
+                    free.append(q)
+                elif colliding is None:
+                    colliding = checker.first_collision(q)
+            if not res.solutions and res.attempts == 0:
+                break
+        if free:
+            return free
+        if found:
+            raise PlanFailed(PlanStatus.GOAL_IN_COLLISION,
+                             f"all {found} IK solutions collide, e.g. {_names(colliding)}")
+        raise PlanFailed(PlanStatus.NO_IK_SOLUTION, f"no joint state of group {group.info.name!r} reaches the pose")
+
+    # -- caches ---------------------------------------------------------------------------------
+    def _world(self, job: PlanJob, q_start_full: np.ndarray) -> World:
+        scene = job.scene
+        key: tuple = (scene.name, scene.version)
+        if uses_link_frames(scene, self.info.base_link):
+            key += (q_start_full.tobytes(),)
+        world = self._worlds.get(key)
+        if world is None:
+            world = build_world(self.kinematics, self.robot, scene, q_start_full)
+            self._worlds[key] = world
+            while len(self._worlds) > WORLD_CACHE_SIZE:
+                self._worlds.popitem(last=False)
+        else:
+            self._worlds.move_to_end(key)
+        return world
+
+    def _checker(self, job: PlanJob, group: Group, q_start_full: np.ndarray) -> Checker:
+        world = self._world(job, q_start_full)
+        # Joints outside the group stay at their start values: they shape the checked bodies.
+        outside = np.delete(q_start_full, group.q_index)
+        key = (id(world), group.info.name, outside.tobytes())
+        checker = self._checkers.get(key)
+        if checker is None or checker.world is not world:
+            prefilter: Prefilter | None = self.prefilter_factory(self.kinematics, world) \
+                if self.prefilter_factory else None
+            checker = Checker(self.kinematics, world, group, q_start_full, prefilter)
+            self._checkers[key] = checker
+            while len(self._checkers) > WORLD_CACHE_SIZE:
+                self._checkers.popitem(last=False)
+        else:
+            self._checkers.move_to_end(key)
+        checker.q_fixed = q_start_full.copy()
+        return checker
 
 
 def load(spec: RobotSpec) -> Core:
     from .robots import resolve
 
-    return Core(load_kinematics(resolve(spec)))
+    kin = load_kinematics(resolve(spec))
+    return Core(kin, load_robot_geometry(kin))

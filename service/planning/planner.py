@@ -1,0 +1,166 @@
+"""OMPL behind one function: a collision-free waypoint path from a start to one of several goals.
+
+The planner knows nothing about geometry: it asks a :class:`~.checker.Checker` about states
+(``state_valid``) and straight motions (``motion_valid``, through a Python
+``ob.MotionValidator``, so OMPL's own L2 resolution is never used).
+
+Reproducibility: OMPL draws every RNG's seed from one process-wide seed generator. Calling
+``ompl.util.RNG.setSeed(seed)`` before building a fresh space, planner and simplifier re-seeds
+that generator (OMPL logs an error that it "already started", which is silenced here because
+the fresh objects *are* seeded from it), so the same seed and problem give the same path in a
+fresh or a reused core. Planners whose result depends on wall-clock time (PRM grows its
+roadmap in a thread; RRTstar, BITstar and other anytime planners refine until the budget ends)
+are only reproducible as far as timing allows.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from .checker import Checker
+
+DEFAULT_RANGE_RAD = 1.0
+"""Extension step of the tree planners (OMPL's default is ~2.7 here; 1.0 plans faster and more often)."""
+ANYTIME_PLANNERS = ("RRTstar", "PRMstar", "BITstar", "AORRTC", "PRM", "LazyPRM")
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)
+
+
+def seed_ompl(seed: int) -> None:
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) % (2**32 - 1) or 1)
+    finally:
+        ou.setLogLevel(ou.LogLevel.LOG_WARN)
+
+
+class _EdgeValidator(ob.MotionValidator):
+    def __init__(self, si: ob.SpaceInformation, checker: Checker, dof: int) -> None:
+        super().__init__(si)
+        self._checker = checker
+        self._dof = dof
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+        n = self._dof
+        a = np.fromiter((s1[i] for i in range(n)), dtype=float, count=n)
+        b = np.fromiter((s2[i] for i in range(n)), dtype=float, count=n)
+        return self._checker.motion_valid(a, b)
+
+
+@dataclass(slots=True)
+class PlanResult:
+    path: np.ndarray | None
+    """(N, dof) waypoints from the start to a goal, or None."""
+    status: str
+    """"exact", "timeout" or "failed"."""
+    plan_s: float = 0.0
+    simplify_s: float = 0.0
+
+
+class OmplProblem:
+    """Fresh OMPL objects for one plan (cheap; keeps every RNG seeded from this plan's seed)."""
+
+    def __init__(self, checker: Checker, seed: int) -> None:
+        seed_ompl(seed)
+        g = checker.group
+        self.dof = g.dof
+        self.checker = checker
+        space = ob.RealVectorStateSpace(g.dof)
+        bounds = ob.RealVectorBounds(g.dof)
+        for i in range(g.dof):
+            bounds.setLow(i, float(g.lower[i]))
+            bounds.setHigh(i, float(g.upper[i]))
+        space.setBounds(bounds)
+        self.space = space
+        si = ob.SpaceInformation(space)
+        dof = g.dof
+
+        def valid(s: ob.State) -> bool:
+            return checker.state_valid(np.fromiter((s[i] for i in range(dof)), dtype=float, count=dof))
+
+        self._valid = valid
+        si.setStateValidityChecker(valid)
+        self._validator = _EdgeValidator(si, checker, dof)  # OMPL keeps a raw pointer: hold it here
+        si.setMotionValidator(self._validator)
+        si.setup()
+        self.si = si
+
+    def _state(self, q: np.ndarray) -> ob.State:
+        s = self.si.allocState()
+        for i, v in enumerate(q):
+            s[i] = float(v)
+        return s
+
+    def _to_array(self, path: og.PathGeometric) -> np.ndarray:
+        n = self.dof
+        return np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
+
+    def plan(self, start: np.ndarray, goals: list[np.ndarray], planner_id: str, time_s: float) -> PlanResult:
+        t0 = time.perf_counter()
+        pdef = ob.ProblemDefinition(self.si)
+        pdef.addStartState(self._state(start))
+        if len(goals) == 1:
+            goal = ob.GoalState(self.si)
+            goal.setState(self._state(goals[0]))
+        else:
+            goal = ob.GoalStates(self.si)
+            for q in goals:
+                goal.addState(self._state(q))
+        pdef.setGoal(goal)
+        planner = make_planner(planner_id, self.si)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+        status = planner.solve(max(time_s, 1e-3))
+        plan_s = time.perf_counter() - t0
+        exact = pdef.hasExactSolution() if hasattr(pdef, "hasExactSolution") else \
+            status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+        if not exact:
+            timed_out = plan_s >= time_s * 0.95 or status.getStatus() == ob.PlannerStatus.TIMEOUT
+            return PlanResult(None, "timeout" if timed_out else "failed", plan_s)
+        path = self._to_array(pdef.getSolutionPath())
+        # Hold the goal (and start) exactly: OMPL copies states, this removes any rounding.
+        path[0] = start
+        end = min(goals, key=lambda q: float(np.max(np.abs(q - path[-1]))))
+        if np.max(np.abs(end - path[-1])) < 1e-6:
+            path[-1] = end
+        return PlanResult(path, "exact", plan_s)
+
+    def simplify(self, path: np.ndarray, time_s: float) -> np.ndarray:
+        """reduceVertices then ropeShortcutPath (cheaper than simplifyMax for ~5 % longer paths)."""
+        if len(path) <= 2 or time_s <= 0:
+            return path
+        geo = og.PathGeometric(self.si)
+        for q in path:
+            geo.append(self._state(q))
+        simplifier = og.PathSimplifier(self.si)
+        deadline = time.perf_counter() + time_s
+        simplifier.reduceVertices(geo)
+        if time.perf_counter() < deadline:
+            simplifier.ropeShortcutPath(geo)
+        if time.perf_counter() < deadline:
+            simplifier.reduceVertices(geo)
+        out = self._to_array(geo)
+        out[0], out[-1] = path[0], path[-1]
+        return out
+
+
+def make_planner(planner_id: str, si: ob.SpaceInformation) -> ob.Planner:
+    cls = getattr(og, planner_id, None)
+    if cls is None:
+        raise ValueError(f"planner {planner_id!r} is not available in this OMPL build")
+    planner = cls(si)
+    if hasattr(planner, "setRange"):
+        planner.setRange(DEFAULT_RANGE_RAD)
+    return planner
+
+
+def available_planners() -> tuple[str, ...]:
+    from plansidecar.protocol import PLANNER_IDS
+
+    return tuple(p for p in PLANNER_IDS if hasattr(og, p))

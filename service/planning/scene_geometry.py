@@ -1,0 +1,167 @@
+"""Collision geometry for one scene: the robot's bodies plus the scene's objects, with the pairs to check.
+
+One Pinocchio :class:`GeometryModel` holds, in this order: the robot's exact link meshes
+(checked against each other), the links' convex hulls (checked against the world), world
+objects (fixed to the universe), attached objects (fixed to their link). Each collision pair
+is a (robot/attached body, other body) pair that can really touch:
+
+- link mesh vs link mesh: the robot's self-collision pairs (see :mod:`.robot_geometry`);
+- link hull vs world object: every one, unless ``allowed_collisions`` names the two;
+- attached object vs world object, and vs every link mesh except its own link and its
+  ``touch_links``.
+
+Shapes follow MoveIt's conventions: box ``[x, y, z]``, sphere ``[radius]``, cylinder and cone
+``[height, radius]`` (coal takes ``(radius, height)``), capsule ``[length, radius]``; octomap
+points become an occupancy tree with the given resolution (each point fills one voxel).
+Objects whose ``frame_id`` is a robot link are placed with the link's pose at the plan's start
+state (MoveIt does the same when an object is added).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from plansidecar.protocol import CollisionObject, Mesh, Pose, Primitive
+
+from ..scenes import SceneSnapshot
+from .model import Kinematics, body_frame_id
+from .robot_geometry import RobotGeometry
+
+
+@dataclass(slots=True)
+class World:
+    """Built geometry of one scene (at one version), ready for collision queries."""
+
+    geometry: pin.GeometryModel
+    names: list[str]
+    """Per geometry object: the link or object name reported in collision details."""
+    robot_bodies: int
+    """Objects before this index are robot meshes (self pairs); hulls follow them."""
+    pair_names: list[tuple[str, str]]
+    """Per collision pair: the two body names."""
+    has_world: bool
+
+
+def to_se3(pose: Pose) -> pin.SE3:
+    x, y, z, w = pose.orientation
+    quat = pin.Quaternion(w, x, y, z)
+    quat.normalize()
+    return pin.SE3(quat.matrix(), np.array(pose.position, dtype=float))
+
+
+def primitive_geometry(p: Primitive) -> coal.CollisionGeometry:
+    d = p.dimensions
+    if p.type == "box":
+        return coal.Box(d[0], d[1], d[2])
+    if p.type == "sphere":
+        return coal.Sphere(d[0])
+    if p.type == "cylinder":
+        return coal.Cylinder(d[1], d[0])
+    if p.type == "cone":
+        return coal.Cone(d[1], d[0])
+    if p.type == "capsule":
+        return coal.Capsule(d[1], d[0])
+    raise ValueError(f"unknown primitive type {p.type!r}")
+
+
+def mesh_geometry(m: Mesh) -> coal.CollisionGeometry:
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(m.triangles), len(m.vertices))
+    bvh.addVertices(np.asarray(m.vertices, dtype=float))
+    bvh.addTriangles(np.asarray(m.triangles, dtype=np.int64))
+    bvh.endModel()
+    return bvh
+
+
+def object_shapes(obj: CollisionObject) -> list[tuple[coal.CollisionGeometry, pin.SE3]]:
+    """Every shape of an object with its pose relative to the object's frame."""
+    root = to_se3(obj.pose)
+    out = [(primitive_geometry(p), root * to_se3(p.pose)) for p in obj.primitives]
+    out += [(mesh_geometry(m), root * to_se3(m.pose)) for m in obj.meshes]
+    return out
+
+
+def uses_link_frames(scene: SceneSnapshot, base_link: str) -> bool:
+    """Whether building the scene needs the robot's start state (objects posed in a moving link)."""
+    frames = [o.frame_id for o in scene.objects]
+    frames += [a.object.frame_id for a in scene.attached if a.object.frame_id not in (None, a.link_name)]
+    if scene.octomap is not None:
+        frames.append(scene.octomap.frame_id)
+    return any(f not in (None, base_link) for f in frames)
+
+
+def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_start: np.ndarray) -> World:
+    model = kin.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q_start, dtype=float))
+
+    def frame_pose(frame_id: str | None) -> pin.SE3:
+        if frame_id in (None, kin.info.base_link):
+            return pin.SE3.Identity()
+        return data.oMf[body_frame_id(model, frame_id)]
+
+    gm = pin.GeometryModel()
+    names: list[str] = []
+    n = robot.geometry.ngeoms
+    for o in robot.geometry.geometryObjects:
+        gm.addGeometryObject(o.copy())
+    for k, o in enumerate(robot.geometry.geometryObjects):
+        hull = pin.GeometryObject(o.name + "_hull", o.parentJoint, o.parentFrame, o.placement, robot.hulls[k])
+        gm.addGeometryObject(hull)
+    names = list(robot.link_of) + list(robot.link_of)
+
+    world_ids: list[int] = []
+    for obj in scene.objects:
+        placement = frame_pose(obj.frame_id)
+        for k, (shape, pose) in enumerate(object_shapes(obj)):
+            idx = gm.addGeometryObject(pin.GeometryObject(f"{obj.id}#{k}", 0, 0, placement * pose, shape))
+            world_ids.append(idx)
+            names.append(obj.id)
+    if scene.octomap is not None:
+        pts = np.asarray(scene.octomap.points, dtype=float)
+        tree = coal.makeOctree(pts, scene.octomap.resolution)
+        idx = gm.addGeometryObject(pin.GeometryObject("octomap", 0, 0, frame_pose(scene.octomap.frame_id), tree))
+        world_ids.append(idx)
+        names.append("octomap")
+
+    attached_ids: list[tuple[int, str, frozenset[str]]] = []
+    for att in scene.attached:
+        link_frame = body_frame_id(model, att.link_name)
+        frame = model.frames[link_frame]
+        obj = att.object
+        # Pose relative to the link: given in the link frame, or in another frame at the start state.
+        in_link = pin.SE3.Identity() if obj.frame_id in (None, att.link_name) else \
+            data.oMf[link_frame].inverse() * frame_pose(obj.frame_id)
+        for k, (shape, pose) in enumerate(object_shapes(obj)):
+            placement = frame.placement * in_link * pose  # joint frame <- link <- object <- shape
+            idx = gm.addGeometryObject(pin.GeometryObject(f"{obj.id}#{k}", frame.parentJoint, link_frame, placement,
+                                                          shape))
+            attached_ids.append((idx, att.link_name, frozenset(att.touch_links) | {att.link_name}))
+            names.append(obj.id)
+
+    allowed = {frozenset(p) for p in scene.allowed_collisions}
+    pair_names: list[tuple[str, str]] = []
+
+    def add(i: int, j: int) -> None:
+        a, b = names[i], names[j]
+        if frozenset((a, b)) in allowed or a == b:
+            return
+        gm.addCollisionPair(pin.CollisionPair(i, j))
+        pair_names.append((a, b))
+
+    for i, j in robot.self_pairs:
+        add(i, j)
+    for w in world_ids:
+        for k in range(n):
+            add(n + k, w)
+    for idx, _link, skip in attached_ids:
+        for w in world_ids:
+            add(idx, w)
+        for k in range(n):
+            if robot.link_of[k] not in skip:
+                add(idx, k)
+    return World(gm, names, n, pair_names, bool(world_ids or attached_ids))
