@@ -3,6 +3,8 @@ client (plansidecar.client), plus a raw readiness ping used only while the serve
 
 from __future__ import annotations
 
+import time
+from dataclasses import dataclass, field
 from typing import Any
 
 import msgpack
@@ -12,22 +14,58 @@ from .problems import Problem
 from .verify import ARM_JOINTS
 
 PLANNING_TIME_S = 1.0
+CALL_TIMEOUT_MS = 30_000
+"""Far above the 1 s planning budget: a reply that takes this long is a hang, and is recorded."""
 
 
 def plan_arguments(problem: Problem, planning_time_s: float = PLANNING_TIME_S,
                    scene: str | None = None) -> dict[str, Any]:
-    """Keyword arguments of one MBM plan: its world replaces the scene (is_diff false)."""
-    world = {"is_diff": False, **problem.world}
-    options: dict[str, Any] = {"allowed_planning_time": planning_time_s}
-    if scene is not None:
-        options["scene"] = scene
-    return {
+    """Keyword arguments of AsyncPlannerClient.plan for one MBM problem.
+
+    Its world replaces the scene (``is_diff`` false); the start is the 7 arm joints.
+    """
+    arguments: dict[str, Any] = {
         "joint_state": list(problem.start),
         "planning_group": problem.group,
         "target_joints": dict(zip(ARM_JOINTS, problem.goal, strict=True)),
-        "world_update": world,
-        "options": options,
+        "world_update": {"is_diff": False, **problem.world},
+        "allowed_planning_time": planning_time_s,
     }
+    if scene is not None:
+        arguments["scene"] = scene
+    return arguments
+
+
+@dataclass(slots=True)
+class PlanCall:
+    """One plan as the client saw it."""
+
+    latency_ms: float
+    success: bool
+    status: str
+    """The reply's status, or ``error:<code>`` / ``exception:<type>`` when no plan outcome came."""
+    times_s: list[float] = field(default_factory=list)
+    positions: list[list[float]] = field(default_factory=list)
+    joint_names: list[str] = field(default_factory=list)
+    timings: dict[str, Any] = field(default_factory=dict)
+    reply_keys: list[str] = field(default_factory=list)
+
+
+async def plan_problem(client: Any, problem: Problem, planning_time_s: float = PLANNING_TIME_S,
+                       scene: str | None = None) -> PlanCall:
+    """Plan one problem through ``client`` (an AsyncPlannerClient); never raises."""
+    from plansidecar.client.errors import PlanSidecarError
+
+    arguments = plan_arguments(problem, planning_time_s, scene)
+    t0 = time.perf_counter()
+    try:
+        result = await client.plan(**arguments, timeout_ms=CALL_TIMEOUT_MS, raise_on_failure=False)
+    except PlanSidecarError as exc:
+        latency_ms = (time.perf_counter() - t0) * 1000
+        return PlanCall(latency_ms, False, f"error:{type(exc).__name__}:{exc}"[:300])
+    latency_ms = (time.perf_counter() - t0) * 1000
+    return PlanCall(latency_ms, result.success, result.status, result.times_s, result.positions,
+                    list(result.joint_names), dict(result.timings), sorted(result.reply))
 
 
 def ping_once(endpoint: str, timeout_s: float = 2.0) -> dict[str, Any] | None:

@@ -37,8 +37,8 @@ class ServerOptions:
 
 
 def serve_command(port: int, options: ServerOptions) -> list[str]:
-    command = [sys.executable, "-m", "plansidecar.service", "serve", "--config", str(ROBOT_CONFIG),
-               "--bind", f"tcp://127.0.0.1:{port}"]
+    command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot-config", str(ROBOT_CONFIG),
+               "--host", "127.0.0.1", "--port", str(port), "--log-level", "WARNING"]
     if options.workers is not None:
         command += ["--workers", str(options.workers)]
     return command + list(options.extra_args)
@@ -71,7 +71,7 @@ class ServerProcess:
                 raise RuntimeError(f"server exited with {self.process.returncode} before answering ping: "
                                    f"{' '.join(self.command)} (log: {self.options.log_path})")
             reply = ping_once(self.endpoint, timeout_s=2.0)
-            if reply is not None and reply.get("ready", True) and not reply.get("error"):
+            if reply is not None and not reply.get("error") and _workers_up(reply):
                 return reply
             time.sleep(0.25)
         self.__exit__(None, None, None)
@@ -95,6 +95,14 @@ class ServerProcess:
     def rss_kib(self) -> dict[str, int]:
         """VmRSS (KiB) of the server process and of each of its descendants (the workers)."""
         return tree_rss_kib(self.pid)
+
+
+def _workers_up(ping: dict) -> bool:
+    """Every worker has loaded the robot (a ping without worker counts is taken as ready)."""
+    workers = ping.get("workers")
+    if isinstance(workers, dict) and isinstance(workers.get("alive"), int) and isinstance(workers.get("total"), int):
+        return workers["total"] > 0 and workers["alive"] >= workers["total"]
+    return True
 
 
 def _children(pid: int) -> list[int]:

@@ -52,6 +52,9 @@ class CheckOptions:
     """How far the first/last row may be from start/goal on any joint (radians)."""
 
 
+DEFAULT_OPTIONS = CheckOptions()
+
+
 @dataclass(slots=True)
 class Violation:
     kind: str
@@ -232,7 +235,7 @@ def polyline_states(positions: np.ndarray, max_step_rad: float) -> tuple[np.ndar
 def check_trajectory(scene: SceneChecker, times: Sequence[float], positions: Sequence[Sequence[float]],
                      start: Sequence[float], goal: Sequence[float],
                      acceleration_limits: Sequence[float] | None = None,
-                     options: CheckOptions = CheckOptions(), stop_at_first_collision: bool = True) -> Verdict:
+                     options: CheckOptions = DEFAULT_OPTIONS, stop_at_first_collision: bool = True) -> Verdict:
     """Judge one trajectory (rows in ``scene.robot.joint_names`` order, radians and seconds)."""
     robot = scene.robot
     t = np.asarray(times, dtype=float)

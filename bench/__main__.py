@@ -1,0 +1,197 @@
+"""``python -m bench``: the MotionBenchMaker benchmark, concurrency, memory, and peers.
+
+Run from the repo root with the project's venv (``make bench`` / ``make bench-quick``).
+Results go to bench/results/<date>-<machine>[-quick].json; full runs also rewrite the
+generated section of bench/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import tempfile
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from . import concurrency, inprocess, machine, mbm, memory, report
+from .judge import Judge
+from .peers import mplib_run
+from .problems import select
+from .server import ROBOT_CONFIG, ServerOptions, ServerProcess
+from .summary import planner_summary, ratios, targets
+from .verify import CheckOptions
+
+BENCH_DIR = Path(__file__).resolve().parent
+RESULTS_DIR = BENCH_DIR / "results"
+RESULTS_MD = BENCH_DIR / "RESULTS.md"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="10 problems per scenario, short concurrency and memory runs, no mplib "
+                             "unless --peers (< 2 minutes)")
+    parser.add_argument("--suite", choices=("mbm", "concurrency", "memory", "all"), default="all")
+    parser.add_argument("--problems", type=int, default=None, metavar="N",
+                        help="problems per scenario (default: all 100; --quick: 10)")
+    parser.add_argument("--workers", type=int, default=None, help="server workers (default: the server's)")
+    parser.add_argument("--planning-time-s", type=float, default=1.0)
+    parser.add_argument("--peers", action="store_true", help="run mplib even with --quick")
+    parser.add_argument("--no-mplib", action="store_true", help="skip the mplib peer")
+    parser.add_argument("--no-inprocess", action="store_true", help="skip the in-process core peer")
+    parser.add_argument("--levels", default="1,2,4,8,16", help="concurrent clients per level")
+    parser.add_argument("--plans-per-level", type=int, default=None,
+                        help="plans per concurrency level, spread over its clients (default 160; quick 24)")
+    parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
+    parser.add_argument("--write-md", action="store_true", help="rewrite RESULTS.md even for --quick")
+    parser.add_argument("--no-md", action="store_true", help="never rewrite RESULTS.md")
+    parser.add_argument("--out", type=Path, default=None, help="results JSON path")
+    parser.add_argument("--note", default="", help="a line for RESULTS.md (e.g. 'taken under load')")
+    return parser.parse_args(argv)
+
+
+def log(message: str) -> None:
+    sys.stderr.write(f"bench: {message}\n")
+    sys.stderr.flush()
+
+
+def acceleration_limits() -> tuple[list[float], str]:
+    """The acceleration limits the server applies to the MBM panda, and where they came from."""
+    from plansidecar.service.planning import RobotSpec, describe
+
+    info = describe(RobotSpec(name=None, config=str(ROBOT_CONFIG)))
+    group = info.group("panda_arm")
+    assert group is not None
+    index = [info.joint_names.index(n) for n in group.joint_names]
+    return ([info.acceleration_limits[i] for i in index],
+            f"{ROBOT_CONFIG.relative_to(BENCH_DIR.parent)} (acceleration_limits), as the server loads it")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    started = time.time()
+    per_scenario = args.problems if args.problems is not None else (10 if args.quick else None)
+    problems = select(per_scenario)
+    run_mplib = not args.no_mplib and (not args.quick or args.peers)
+    plans_per_level = args.plans_per_level or (24 if args.quick else 160)
+    memory_plans = args.memory_plans or (200 if args.quick else 2000)
+    levels = [int(n) for n in args.levels.split(",")]
+    suites = {"mbm", "concurrency", "memory"} if args.suite == "all" else {args.suite}
+
+    accel, accel_source = acceleration_limits()
+    options = CheckOptions()
+    results: dict[str, Any] = {
+        "command": "python -m bench " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])),
+        "started": datetime.now().isoformat(timespec="seconds"),
+        "machine": machine.facts(),
+        "quick": args.quick,
+        "problems_per_scenario": per_scenario,
+        "planning_time_s": args.planning_time_s,
+        "checker": {"max_step_rad": options.max_step_rad, "velocity_tol": options.velocity_tol,
+                    "acceleration_tol": options.acceleration_tol, "position_tol_rad": options.position_tol_rad,
+                    "endpoint_tol_rad": options.endpoint_tol_rad, "acceleration_limits": accel,
+                    "acceleration_source": accel_source},
+        "note": args.note,
+        "records": {},
+        "warmup_ms": {},
+        "summary": {},
+        "notes": [],
+    }
+    workdir = Path(tempfile.mkdtemp(prefix="plansidecar-bench-"))
+    judge = Judge(accel, options)
+
+    if "mbm" in suites:
+        warmup = problems[:4]
+        server_options = ServerOptions(workers=args.workers, log_path=workdir / "server-mbm.log")
+        log(f"{len(problems)} problems; server log {server_options.log_path}")
+        with ServerProcess(server_options) as server:
+            results["server_command"] = " ".join(server.command)
+            results["server_ping"] = server.ping_reply
+            records, warm = mbm.run_server(server.endpoint, problems, judge, args.planning_time_s, warmup)
+        results["records"]["plansidecar"], results["warmup_ms"]["plansidecar"] = records, warm
+        if not args.no_inprocess:
+            records, warm = inprocess.run(problems, judge, args.planning_time_s, warmup)
+            results["records"]["core-in-process"], results["warmup_ms"]["core-in-process"] = records, warm
+        if run_mplib:
+            problem = mplib_run.ensure_venv()
+            if problem is not None:
+                results["notes"].append(f"mplib peer skipped: {problem}")
+                log(results["notes"][-1])
+            else:
+                results["machine"]["packages"]["mplib"] = mplib_run.mplib_version()
+                by_id = {p.id: p for p in problems}
+                progress_records: list[dict[str, Any]] = []
+                from .progress import Progress
+
+                bar = Progress(len(problems), "mplib plans")
+
+                def judged(raw: dict[str, Any]) -> None:
+                    p = by_id[raw["id"]]
+                    record = judge.record(p, "mplib", raw["success"], raw["status"],
+                                          1000 * raw["planning_time_s"], raw["times"], raw["positions"],
+                                          raw["joint_names"])
+                    progress_records.append(record)
+                    bar.step(bool(record["safe"]))
+
+                mplib_run.run(problems, accel, args.planning_time_s, on_record=judged)
+                bar.close()
+                results["records"]["mplib"] = progress_records
+        for planner, records in results["records"].items():
+            results["summary"][planner] = planner_summary(records)
+        if "mplib" in results["summary"]:
+            results["ratios_vs_mplib"] = {
+                p: ratios(results["summary"][p], results["summary"]["mplib"])
+                for p in results["summary"] if p != "mplib"}
+
+    if "concurrency" in suites or "memory" in suites:
+        server_options = ServerOptions(workers=args.workers, log_path=workdir / "server-load.log")
+        with ServerProcess(server_options) as server:
+            workers = _workers_of(server.ping_reply) or args.workers
+            if "concurrency" in suites:
+                log(f"concurrency levels {levels}, {plans_per_level} plans per level, {workers} workers")
+                rows = concurrency.run(server.endpoint, problems, levels, plans_per_level, args.planning_time_s,
+                                       log=log)
+                results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "levels": rows}
+            if "memory" in suites:
+                results["memory"] = memory.run(server, problems, memory_plans,
+                                               sample_every=max(10, memory_plans // 20),
+                                               planning_time_s=args.planning_time_s)
+
+    results["elapsed_s"] = time.time() - started
+    results["targets"] = targets(results)
+    out = args.out or RESULTS_DIR / f"{datetime.now():%Y-%m-%d}-{results['machine']['hostname']}" \
+                                    f"{'-quick' if args.quick else ''}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=1, default=str))
+    log(f"results: {out}")
+    if not args.no_md and (args.write_md or not args.quick):
+        report.write(RESULTS_MD, results, out)
+        log(f"tables: {RESULTS_MD}")
+    print(report.summary_text(results))
+    for check in results["targets"]:
+        verdict = {True: "PASS", False: "FAIL", None: "n/a "}[check["pass"]]
+        print(f"{verdict}  {check['target']}: {check['value']}" + (f"  ({check['note']})" if check["note"] else ""))
+    return 0
+
+
+def _workers_of(ping: dict[str, Any] | None) -> int | None:
+    if not ping:
+        return None
+    workers = ping.get("workers")
+    if isinstance(workers, int):
+        return workers
+    if isinstance(workers, dict):
+        for key in ("total", "count", "size"):
+            if isinstance(workers.get(key), int):
+                return workers[key]
+    if isinstance(workers, list):
+        return len(workers)
+    return None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""N concurrent clients, each its own process planning a stream of problems, plus a prober
+process pinging every ~10 ms: throughput, plan latency, and ping latency under that load.
+
+Clients and the prober read CLOCK_MONOTONIC, which is shared by all processes on Linux, so
+their start and end times can be compared.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing as mp
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from .client_calls import PLANNING_TIME_S, plan_problem
+from .problems import Problem
+from .stats import summary
+
+PING_INTERVAL_S = 0.010
+
+
+def _client_main(endpoint: str, index: int, problems: list[Problem], planning_time_s: float,
+                 ready: Any, go: Any, results: Any) -> None:
+    async def main() -> dict[str, Any]:
+        from plansidecar.client import AsyncPlannerClient
+
+        async with AsyncPlannerClient(endpoint) as client:
+            await client.ping()  # connected before the clock starts
+            ready.release()
+            while not go.is_set():
+                await asyncio.sleep(0.001)
+            calls = []
+            start = time.monotonic()
+            for problem in problems:
+                # A scene per client, as separate agents would have.
+                call = await plan_problem(client, problem, planning_time_s, scene=f"bench-client-{index}")
+                calls.append((call.latency_ms, call.success, call.status.split(":", 1)[0]))
+            return {"index": index, "start": start, "end": time.monotonic(), "calls": calls}
+
+    results.put(asyncio.run(main()))
+
+
+def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
+    async def main() -> dict[str, Any]:
+        from plansidecar.client import AsyncPlannerClient
+        from plansidecar.client.errors import PlanSidecarError
+
+        latencies: list[float] = []
+        errors = 0
+        async with AsyncPlannerClient(endpoint) as client:
+            await client.ping()
+            ready.release()
+            while not stop.is_set():
+                t0 = time.perf_counter()
+                try:
+                    await client.ping(timeout_ms=5000)
+                    latencies.append((time.perf_counter() - t0) * 1000)
+                except PlanSidecarError:
+                    errors += 1
+                await asyncio.sleep(max(0.0, PING_INTERVAL_S - (time.perf_counter() - t0)))
+        return {"prober": True, "latencies_ms": latencies, "errors": errors}
+
+    results.put(asyncio.run(main()))
+
+
+def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_per_client: int,
+              planning_time_s: float = PLANNING_TIME_S) -> dict[str, Any]:
+    """One load level: ``clients`` processes x ``plans_per_client`` plans, with the prober running."""
+    ctx = mp.get_context("spawn")
+    ready, go, stop, results = ctx.Semaphore(0), ctx.Event(), ctx.Event(), ctx.Queue()
+    streams = [[problems[(i * 37 + j) % len(problems)] for j in range(plans_per_client)] for i in range(clients)]
+    processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, results))
+                 for i in range(clients)]
+    prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
+    for p in [prober, *processes]:
+        p.start()
+    for _ in range(clients + 1):
+        if not ready.acquire(timeout=120):
+            raise TimeoutError("a client process did not connect within 120 s")
+    time.sleep(0.2)  # a few idle pings first: the prober's baseline is part of its sample
+    go.set()
+    outcomes = [results.get(timeout=600) for _ in range(clients)]
+    stop.set()
+    probe = results.get(timeout=60)
+    for p in [prober, *processes]:
+        p.join(timeout=30)
+    calls = [c for o in outcomes for c in o["calls"]]
+    wall_s = max(o["end"] for o in outcomes) - min(o["start"] for o in outcomes)
+    latencies = [c[0] for c in calls]
+    statuses: dict[str, int] = {}
+    for c in calls:
+        statuses[c[2]] = statuses.get(c[2], 0) + 1
+    return {
+        "clients": clients,
+        "plans": len(calls),
+        "successes": sum(1 for c in calls if c[1]),
+        "statuses": statuses,
+        "wall_s": wall_s,
+        "throughput_plans_per_s": len(calls) / wall_s if wall_s > 0 else None,
+        "latency_ms": summary(latencies),
+        "ping_ms": summary(probe["latencies_ms"]),
+        "ping_errors": probe["errors"],
+    }
+
+
+def run(endpoint: str, problems: Sequence[Problem], levels: Sequence[int], plans_per_level: int,
+        planning_time_s: float = PLANNING_TIME_S, log: Any = None) -> list[dict[str, Any]]:
+    rows = []
+    for clients in levels:
+        per_client = max(2, -(-plans_per_level // clients))
+        row = run_level(endpoint, clients, problems, per_client, planning_time_s)
+        rows.append(row)
+        if log is not None:
+            log(f"concurrency {clients:>2} clients: {row['throughput_plans_per_s']:.2f} plans/s, "
+                f"latency median {row['latency_ms']['median']:.1f} ms, ping p99 {row['ping_ms']['p99']:.2f} ms")
+    return rows

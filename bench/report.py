@@ -1,0 +1,168 @@
+"""bench/RESULTS.md: the generated tables between two markers; text outside them is kept."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+BEGIN = "<!-- bench:generated:begin (python -m bench rewrites this part) -->"
+END = "<!-- bench:generated:end -->"
+PLANNER_LABELS = {"plansidecar": "plansidecar (server + client)", "core-in-process": "same core, in-process",
+                  "mplib": "mplib 0.2.1 plan_qpos"}
+
+
+def _f(value: Any, digits: int = 1) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def mbm_table(results: dict[str, Any]) -> list[str]:
+    lines = ["| planner | scenario | problems | success % | collision-free success % | unsafe (collision / limits / endpoints) "
+             "| latency median / p95 ms | motion s (median) | path rad (median) |",
+             "|---|---|---:|---:|---:|---|---:|---:|---:|"]
+    for planner, by_scenario in results.get("summary", {}).items():
+        for scenario, s in by_scenario.items():
+            lat = s["latency_ms"]
+            lines.append(
+                f"| {PLANNER_LABELS.get(planner, planner)} | {scenario} | {s['problems']} | {_f(s['success_percent'])} "
+                f"| {_f(s['safe_success_percent'])} | {s['unsafe']} ({s['unsafe_collision']} / {s['unsafe_limits']} / "
+                f"{s['unsafe_endpoints']}) | {_f(lat['median'])} / {_f(lat['p95'])} | {_f(s['duration_s_median'], 2)} "
+                f"| {_f(s['path_length_rad_median'], 2)} |")
+    return lines
+
+
+def stage_table(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    for planner in ("plansidecar", "core-in-process"):
+        s = results.get("summary", {}).get(planner, {}).get("all")
+        if not s or not s["stage_ms"]:
+            continue
+        keys = list(s["stage_ms"])
+        lines += [f"Stage timings reported by {PLANNER_LABELS[planner]} (successful plans, ms, median / p95):", "",
+                  "| " + " | ".join(keys) + " |", "|" + "---:|" * len(keys),
+                  "| " + " | ".join(f"{_f(s['stage_ms'][k]['median'], 2)} / {_f(s['stage_ms'][k]['p95'], 2)}"
+                                    for k in keys) + " |", ""]
+    return lines
+
+
+def ratio_table(results: dict[str, Any]) -> list[str]:
+    ratios = results.get("ratios_vs_mplib")
+    if not ratios:
+        return []
+    lines = ["Ratios against mplib, same problems, same machine, same run (ours / mplib; below 1 means faster):", "",
+             "| planner | scenario | median latency ratio | p95 ratio | speed-up (mplib median / ours) "
+             "| collision-free success, points over mplib |", "|---|---|---:|---:|---:|---:|"]
+    for planner, by_scenario in ratios.items():
+        for scenario, r in by_scenario.items():
+            lines.append(f"| {PLANNER_LABELS.get(planner, planner)} | {scenario} | {_f(r['median_ratio'], 4)} "
+                         f"| {_f(r['p95_ratio'], 4)} | {_f(r['speedup_median'])}x | {_f(r['safe_success_points'])} |")
+    return lines + [""]
+
+
+def concurrency_table(results: dict[str, Any]) -> list[str]:
+    c = results.get("concurrency")
+    if not c:
+        return []
+    lines = [f"Concurrency: N client processes, each planning its share of {c['plans_per_level']} plans "
+             f"(its own scene), server with {c['workers']} workers; a prober process pings every 10 ms.", "",
+             "| clients | plans | success | throughput plans/s | x 1 client | latency median / p95 / p99 ms "
+             "| ping median / p99 ms | ping errors |", "|---:|---:|---:|---:|---:|---|---|---:|"]
+    base = next((r["throughput_plans_per_s"] for r in c["levels"] if r["clients"] == 1), None)
+    for r in c["levels"]:
+        lat, ping = r["latency_ms"], r["ping_ms"]
+        scale = r["throughput_plans_per_s"] / base if base else None
+        lines.append(f"| {r['clients']} | {r['plans']} | {r['successes']} | {_f(r['throughput_plans_per_s'], 2)} "
+                     f"| {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
+                     f"| {_f(ping['median'], 2)} / {_f(ping['p99'], 2)} | {r['ping_errors']} |")
+    return lines + [""]
+
+
+def memory_lines(results: dict[str, Any]) -> list[str]:
+    m = results.get("memory")
+    if not m:
+        return []
+    return [f"Memory: VmRSS of the server process plus its workers over {m['plans']} consecutive plans "
+            f"(after {m['warmup_plans']} warm-up plans): {m['baseline_rss_kib'] / 1024:.0f} MiB -> "
+            f"{m['final_rss_kib'] / 1024:.0f} MiB (peak {m['peak_rss_kib'] / 1024:.0f} MiB), growth "
+            f"{m['growth_percent']:.2f} %; {m['failures']} failed plans." + (f" {m['note']}." if m.get("note") else ""),
+            ""]
+
+
+def targets_table(results: dict[str, Any]) -> list[str]:
+    lines = ["| target (issue 5) | measured | pass |", "|---|---|---|"]
+    for t in results.get("targets", []):
+        verdict = {True: "pass", False: "**FAIL**", None: "not measured"}[t["pass"]]
+        note = f" ({t['note']})" if t["note"] else ""
+        lines.append(f"| {t['target']} | {_f(t['value'])}{note} | {verdict} |")
+    return lines + [""]
+
+
+def generated(results: dict[str, Any], json_path: Path) -> str:
+    m = results["machine"]
+    packages = ", ".join(f"{k} {v}" for k, v in m["packages"].items() if v)
+    checker = results["checker"]
+    load = m.get("load_average_at_start")
+    lines = [
+        BEGIN, "",
+        f"Run {results['started']} on {m['cpu_model']}, {m['cores']} cores, {m['ram_gib']} GiB RAM, "
+        f"Linux {m['kernel']}, Python {m['python']}; load average at start {_f(load[0], 2) if load else '–'} "
+        f"({_f(results['elapsed_s'] / 60, 1)} min in all).",
+        "",
+        f"Command: `{results['command']}` (server: `{results.get('server_command', '–')}`). "
+        f"Raw per-problem records: `{json_path.name}` in bench/results/.",
+        "",
+        f"Versions: {packages}.",
+        "",
+    ]
+    if results.get("note"):
+        lines += [f"Note: {results['note']}", ""]
+    for note in results.get("notes", []):
+        lines += [f"Note: {note}", ""]
+    lines += ["### Targets", ""] + targets_table(results)
+    if results.get("summary"):
+        lines += [f"### MotionBenchMaker panda ({results['planning_time_s']} s planning time)", "",
+                  "Latency is client-observed for plansidecar (request sent to reply decoded, every problem "
+                  "including failures), the `plan()` call for the in-process core, and the whole "
+                  "`plan_qpos` call (RRTConnect, simplification, TOPP-RA) for mplib. Every returned "
+                  "trajectory of every planner is judged by bench/verify.py; \"unsafe\" counts returned "
+                  "trajectories that fail it. Warm-up plans (first 4 problems, not recorded) precede "
+                  "each planner's run.", ""]
+        lines += mbm_table(results) + [""] + stage_table(results) + ratio_table(results)
+    lines += concurrency_table(results) + memory_lines(results)
+    lines += ["### How trajectories are judged", "",
+              f"bench/verify.py, independent of plansidecar.service: Pinocchio + coal on the URDF's collision "
+              f"meshes (exact, no padding), world from the problem (MoveIt conventions), self-collision "
+              f"pairs minus the SRDF's disable_collisions and adjacent links. States on the straight "
+              f"line between consecutive rows at most {checker['max_step_rad']} rad apart in every joint "
+              f"(every row included) must be contact-free. Positions within URDF limits "
+              f"(+{checker['position_tol_rad']} rad); finite-difference velocities within URDF limits "
+              f"(+{100 * checker['velocity_tol']:.1f} %); second divided differences within acceleration limits "
+              f"{checker['acceleration_limits']} rad/s² (+{100 * checker['acceleration_tol']:.0f} %) from "
+              f"{checker['acceleration_source']} — the URDF has none; mplib is given the same limits. "
+              f"First and last rows within {checker['endpoint_tol_rad']} rad of start and goal.", "", END]
+    return "\n".join(lines)
+
+
+def write(path: Path, results: dict[str, Any], json_path: Path) -> None:
+    block = generated(results, json_path)
+    if path.exists():
+        text = path.read_text()
+        if BEGIN in text and END in text:
+            head, rest = text.split(BEGIN, 1)
+            tail = rest.split(END, 1)[1]
+            path.write_text(head + block + tail)
+            return
+    path.write_text("# Benchmark results\n\n" + block + "\n")
+
+
+def summary_text(results: dict[str, Any]) -> str:
+    out = []
+    for planner, by_scenario in results.get("summary", {}).items():
+        s = by_scenario["all"]
+        out.append(f"{planner:>16}: success {_f(s['success_percent'])} %, collision-free success "
+                   f"{_f(s['safe_success_percent'])} %, unsafe {s['unsafe']}, latency median "
+                   f"{_f(s['latency_ms']['median'])} ms p95 {_f(s['latency_ms']['p95'])} ms")
+    return "\n".join(out)
