@@ -1,0 +1,166 @@
+"""SphereChecker: the per-scene facade the planning core calls in front of its mesh checks.
+
+Answers are *conservative*: "clear" means the robot's collision geometry certainly does not
+touch the obstacles nor the checked body pairs; a hit means "maybe" and comes with the
+(kind, a, b) rows that the exact (coal) check must confirm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernels as k
+from .obstacles import Obstacle, pack_obstacles
+from .robot import RobotSpheres
+
+HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = k.HIT_OBSTACLE, k.HIT_SELF, k.HIT_INSIDE, k.HIT_SELF_INSIDE
+
+ConfirmCollision = Callable[[np.ndarray, np.ndarray], bool]
+"""``confirm(dof, hits) -> True if the state really collides``; ``hits`` int64[h, 3] rows
+(kind, a, b) (see :mod:`.kernels`); the exact check need only look at those pairs."""
+
+
+@dataclass(frozen=True, slots=True)
+class StatesResult:
+    maybe_colliding: np.ndarray
+    """bool[n]: the spheres hit at this state (False = certainly free)."""
+    hits: np.ndarray
+    """int64[h, 3]: rows (kind, a, b)."""
+    hit_state: np.ndarray
+    """int64[h]: the state index of each row of ``hits``."""
+
+    def hits_of(self, state: int) -> np.ndarray:
+        return self.hits[self.hit_state == state]
+
+
+@dataclass(frozen=True, slots=True)
+class ScanResult:
+    """One stretch of a polyline scan (states in checking order)."""
+
+    next_position: int
+    """Position to resume from (== total when the whole polyline was scanned)."""
+    total: int
+    """Number of states the polyline has at this step."""
+    states: np.ndarray
+    """float64[m, nv]: the states whose spheres hit, in checking order."""
+    positions: np.ndarray
+    """int64[m]: their positions in checking order."""
+    hits: np.ndarray
+    """int64[h, 3]."""
+    hit_state: np.ndarray
+    """int64[h]: index into ``states`` of each row of ``hits``."""
+
+    @property
+    def clear(self) -> bool:
+        return len(self.states) == 0
+
+
+class SphereChecker:
+    """Conservative sphere checks of one robot against one scene.
+
+    ``self_pairs``: body index pairs (geometry-object indices of the GeometryModel the robot
+    spheres were built from) to check for self-collision — the enabled pairs after the SRDF.
+    ``obstacles``: world shapes in the base frame. ``allowed``: (obstacle index, body index)
+    pairs never reported (MoveIt allowed collisions, attachment touch links).
+    States are dof vectors (:mod:`.kinematics`): radians / metres, Pinocchio velocity order.
+    """
+
+    def __init__(
+        self,
+        robot: RobotSpheres,
+        self_pairs: Sequence[tuple[int, int]] | np.ndarray,
+        obstacles: Sequence[Obstacle],
+        allowed: Sequence[tuple[int, int]] = (),
+        max_hits: int = 256,
+    ) -> None:
+        self.robot = robot
+        j = robot.joints
+        self._r = k.PackedRobot(
+            j.parent, j.kind, j.axis, j.placement, j.dof_index, robot.body_joint, robot.body_placement,
+            robot.body_root, robot.node_center, robot.node_radius, robot.node_first_child,
+            robot.node_n_children, robot.grid_origin, robot.grid_cell_m, robot.grid_dims,
+            robot.grid_offset, robot.grid_cells, robot.body_point,
+        )
+        pairs = np.asarray(self_pairs, np.int64).reshape(-1, 2)
+        if len(pairs) and (pairs.min() < 0 or pairs.max() >= robot.n_bodies):
+            raise ValueError(f"self pair body index out of range 0..{robot.n_bodies - 1}")
+        self._pairs = np.ascontiguousarray(pairs)
+        self._o = pack_obstacles(obstacles)
+        self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
+        for o, b in allowed:
+            self._mask[o, b] = 0
+        self._hits = np.zeros((max_hits, 3), np.int64)
+        self.nv = j.nv
+
+    def _dofs(self, q: np.ndarray) -> np.ndarray:
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        if q.shape[-1] != self.nv:
+            raise ValueError(f"states need {self.nv} values (dof order), got {q.shape[-1]}")
+        return q
+
+    # ---- states -------------------------------------------------------------------------
+    def state_hits(self, q: np.ndarray) -> np.ndarray:
+        """Hit rows int64[h, 3] (kind, a, b) of one state; empty = certainly free."""
+        result = self.states_maybe_colliding(self._dofs(q)[None, :])
+        return result.hits
+
+    def states_maybe_colliding(self, states: np.ndarray, stop_at_first: bool = False,
+                               all_pairs: bool = True) -> StatesResult:
+        """Checks states[n, nv] in one compiled call. ``stop_at_first``: return at the first
+        state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
+        False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
+        dofs = self._dofs(states).reshape(-1, self.nv)
+        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._pairs, dofs,
+                                             not all_pairs, stop_at_first, self._hits)
+        return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
+
+    def first_maybe_colliding(self, states: np.ndarray) -> int:
+        """Index of the first state whose spheres hit, -1 if all are certainly free."""
+        r = self.states_maybe_colliding(states, stop_at_first=True, all_pairs=False)
+        hit = np.flatnonzero(r.maybe_colliding)
+        return int(hit[0]) if len(hit) else -1
+
+    # ---- edges and polylines ------------------------------------------------------------
+    def scan(self, waypoints: np.ndarray, max_step_rad: float, include_first: bool = False,
+             start: int = 0, max_hit_states: int = 1) -> ScanResult:
+        """Scans the polyline through waypoints[m, nv] (linear between rows, every dof moving
+        at most ``max_step_rad`` between checked states) in checking order: waypoint 0 if
+        ``include_first``, then per segment its end, then its interior middle first. Stops
+        after ``max_hit_states`` states whose spheres hit."""
+        if not max_step_rad > 0:
+            raise ValueError("max_step_rad must be > 0")
+        w = self._dofs(waypoints).reshape(-1, self.nv)
+        hit_q = np.empty((max_hit_states, self.nv))
+        nxt, n_states, n_rows, total, positions, row_state = k.scan_polyline(
+            self._r, self._o, self._mask, self._pairs, w, float(max_step_rad), include_first, start,
+            max_hit_states, False, hit_q, self._hits)
+        return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
+                          self._hits[:n_rows].copy(), row_state[:n_rows].copy())
+
+    def edge_clear(self, qa: np.ndarray, qb: np.ndarray, max_step_rad: float, include_start: bool = False) -> ScanResult:
+        """Scans the straight edge qa -> qb; ``.clear`` True means certainly free (qb included,
+        qa only with ``include_start``). Otherwise ``.states[0]`` is the first state (bisection
+        order) the exact check must confirm, ``.hits`` its pairs, ``.next_position`` where to
+        resume with :meth:`scan` if the exact check clears it."""
+        return self.scan(np.stack([self._dofs(qa), self._dofs(qb)]), max_step_rad, include_start)
+
+    def polyline_valid(self, waypoints: np.ndarray, max_step_rad: float, confirm: ConfirmCollision,
+                       include_first: bool = False) -> tuple[bool, np.ndarray | None]:
+        """Whether the polyline is collision-free at this step: every sphere hit is handed to
+        ``confirm`` (the exact check) in checking order, stopping at the first confirmed one.
+        Returns (valid, first colliding state or None)."""
+        position = 0
+        while True:
+            r = self.scan(waypoints, max_step_rad, include_first, position, 1)
+            if r.clear:
+                return True, None
+            if confirm(r.states[0], r.hits):
+                return False, r.states[0]
+            position = r.next_position
+
+    def motion_valid(self, qa: np.ndarray, qb: np.ndarray, max_step_rad: float, confirm: ConfirmCollision) -> bool:
+        """OMPL ``checkMotion(s1, s2)``: qa assumed valid, qb and the interior checked."""
+        return self.polyline_valid(np.stack([self._dofs(qa), self._dofs(qb)]), max_step_rad, confirm)[0]

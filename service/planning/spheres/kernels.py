@@ -1,0 +1,383 @@
+"""The compiled checks: one state, a batch of states, and polylines in bisection order.
+
+All functions are ``numba.njit(cache=True)``; the Python side calls them once per batch or
+per edge (a Python -> numba call costs ~4.5 us, one state ~1-3 us). Hits are rows
+``(kind, a, b)``:
+
+- HIT_OBSTACLE  (0, body, obstacle): a fine sphere of ``body`` meets obstacle ``obstacle``.
+- HIT_SELF      (1, body_a, body_b): fine spheres of the two bodies meet.
+- HIT_INSIDE    (2, body, obstacle): the obstacle's centre lies in a cell of the body's
+  containment grid (the obstacle may sit inside the body, untouched by its surface).
+- HIT_SELF_INSIDE (3, body_a, body_b): a point of one body lies in the other's grid.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from .kinematics import body_world_poses, joint_world_poses
+from .obstacles import BOX, CAPSULE, CONE, CYLINDER, SPHERE
+
+HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = 0, 1, 2, 3
+_STACK = 512
+
+
+class PackedRobot(NamedTuple):
+    parent: np.ndarray
+    kind: np.ndarray
+    axis: np.ndarray
+    placement: np.ndarray
+    dof_index: np.ndarray
+    body_joint: np.ndarray
+    body_placement: np.ndarray
+    body_root: np.ndarray
+    node_center: np.ndarray
+    node_radius: np.ndarray
+    node_first_child: np.ndarray
+    node_n_children: np.ndarray
+    grid_origin: np.ndarray
+    grid_cell_m: np.ndarray
+    grid_dims: np.ndarray
+    grid_offset: np.ndarray
+    grid_cells: np.ndarray
+    body_point: np.ndarray
+
+
+@nb.njit(cache=True, inline="always")
+def _world(rot, pos, b, c, out):
+    for a in range(3):
+        out[a] = pos[b, a] + rot[b, a, 0] * c[0] + rot[b, a, 1] * c[1] + rot[b, a, 2] * c[2]
+
+
+@nb.njit(cache=True)
+def _segment_dist2(px, pz, ax, az, bx, bz):
+    dx, dz = bx - ax, bz - az
+    t = ((px - ax) * dx + (pz - az) * dz) / (dx * dx + dz * dz)
+    t = min(max(t, 0.0), 1.0)
+    ex, ez = px - (ax + t * dx), pz - (az + t * dz)
+    return ex * ex + ez * ez
+
+
+@nb.njit(cache=True)
+def primitive_hit(kind, dims, rot, pos, k, p, r):
+    """Whether the ball (p, r) meets solid primitive k (exact distance point -> solid)."""
+    wx, wy, wz = p[0] - pos[k, 0], p[1] - pos[k, 1], p[2] - pos[k, 2]
+    if kind[k] == SPHERE:
+        rr = dims[k, 0] + r
+        return wx * wx + wy * wy + wz * wz <= rr * rr
+    # primitive frame: R^T (p - t)
+    x = rot[k, 0, 0] * wx + rot[k, 1, 0] * wy + rot[k, 2, 0] * wz
+    y = rot[k, 0, 1] * wx + rot[k, 1, 1] * wy + rot[k, 2, 1] * wz
+    z = rot[k, 0, 2] * wx + rot[k, 1, 2] * wy + rot[k, 2, 2] * wz
+    r2 = r * r
+    if kind[k] == BOX:
+        dx = max(abs(x) - dims[k, 0], 0.0)
+        dy = max(abs(y) - dims[k, 1], 0.0)
+        dz = max(abs(z) - dims[k, 2], 0.0)
+        return dx * dx + dy * dy + dz * dz <= r2
+    h, rad = dims[k, 0], dims[k, 1]
+    if kind[k] == CYLINDER:
+        dr = max(np.sqrt(x * x + y * y) - rad, 0.0)
+        dz = max(abs(z) - h, 0.0)
+        return dr * dr + dz * dz <= r2
+    if kind[k] == CAPSULE:
+        dz = max(abs(z) - h, 0.0)
+        rr = rad + r
+        return x * x + y * y + dz * dz <= rr * rr
+    if kind[k] == CONE:
+        rho = np.sqrt(x * x + y * y)
+        if z >= -h and z <= h and rho * 2.0 * h <= rad * (h - z):
+            return True
+        d2 = min(_segment_dist2(rho, z, 0.0, -h, rad, -h), _segment_dist2(rho, z, rad, -h, 0.0, h))
+        return d2 <= r2
+    return True  # unknown kind: never claim "clear"
+
+
+@nb.njit(cache=True)
+def _in_grid(R, b, rot, pos, p):
+    """Whether world point p falls in a marked cell of body b's containment grid."""
+    wx, wy, wz = p[0] - pos[b, 0], p[1] - pos[b, 1], p[2] - pos[b, 2]
+    lx = rot[b, 0, 0] * wx + rot[b, 1, 0] * wy + rot[b, 2, 0] * wz
+    ly = rot[b, 0, 1] * wx + rot[b, 1, 1] * wy + rot[b, 2, 1] * wz
+    lz = rot[b, 0, 2] * wx + rot[b, 1, 2] * wy + rot[b, 2, 2] * wz
+    h = R.grid_cell_m[b]
+    ix = int(np.floor((lx - R.grid_origin[b, 0]) / h))
+    iy = int(np.floor((ly - R.grid_origin[b, 1]) / h))
+    iz = int(np.floor((lz - R.grid_origin[b, 2]) / h))
+    nx, ny, nz = R.grid_dims[b, 0], R.grid_dims[b, 1], R.grid_dims[b, 2]
+    if ix < 0 or iy < 0 or iz < 0 or ix >= nx or iy >= ny or iz >= nz:
+        return False
+    return R.grid_cells[R.grid_offset[b] + (ix * ny + iy) * nz + iz] != 0
+
+
+@nb.njit(cache=True)
+def _tree_hits_primitive(R, O, b, rot, pos, k, stack, c):
+    """Whether some fine sphere of body b meets primitive k (descending from the root)."""
+    top = 0
+    stack[0] = R.body_root[b]
+    while top >= 0:
+        node = stack[top]
+        top -= 1
+        _world(rot, pos, b, R.node_center[node], c)
+        if primitive_hit(O.kind, O.dims, O.rot, O.pos, k, c, R.node_radius[node]):
+            n = R.node_n_children[node]
+            if n == 0:
+                return True
+            if top + n >= stack.shape[0]:
+                return True  # out of stack: say "maybe" rather than guess
+            f = R.node_first_child[node]
+            for j in range(n):
+                top += 1
+                stack[top] = f + j
+    return False
+
+
+@nb.njit(cache=True)
+def _trees_meet(R, a, b, rot, pos, stack_a, stack_b, ca, cb):
+    """2 if some fine sphere of body a meets one of body b, 1 if only coarser spheres meet
+    (the roots overlap), 0 if the roots are apart."""
+    roots_meet = 0
+    top = 0
+    stack_a[0] = R.body_root[a]
+    stack_b[0] = R.body_root[b]
+    while top >= 0:
+        na, nb_ = stack_a[top], stack_b[top]
+        top -= 1
+        _world(rot, pos, a, R.node_center[na], ca)
+        _world(rot, pos, b, R.node_center[nb_], cb)
+        ra, rb = R.node_radius[na], R.node_radius[nb_]
+        dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+        if dx * dx + dy * dy + dz * dz > (ra + rb) * (ra + rb):
+            continue
+        roots_meet = 1
+        ka, kb = R.node_n_children[na], R.node_n_children[nb_]
+        if ka == 0 and kb == 0:
+            return 2
+        # split the bigger sphere (or the only one that has children)
+        if kb == 0 or (ka > 0 and ra >= rb):
+            if top + ka >= stack_a.shape[0]:
+                return 2
+            f = R.node_first_child[na]
+            for j in range(ka):
+                top += 1
+                stack_a[top] = f + j
+                stack_b[top] = nb_
+        else:
+            if top + kb >= stack_a.shape[0]:
+                return 2
+            f = R.node_first_child[nb_]
+            for j in range(kb):
+                top += 1
+                stack_a[top] = na
+                stack_b[top] = f + j
+    return roots_meet
+
+
+@nb.njit(cache=True)
+def check_state(R, O, mask, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
+    """Appends this state's hit rows to ``hits`` from row ``n_hits``; returns the new count.
+
+    ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair; ``pairs[p] = (a, b)`` are
+    the body pairs checked for self-collision; ``first_only`` stops at the first hit.
+    """
+    joint_world_poses(R.parent, R.kind, R.axis, R.placement, R.dof_index, dof, jr, jp)
+    body_world_poses(jr, jp, R.body_joint, R.body_placement, rot, pos)
+    c = np.empty(3)
+    c2 = np.empty(3)
+    cap = hits.shape[0]
+    nbody = R.body_root.shape[0]
+    for b in range(nbody):
+        root = R.body_root[b]
+        _world(rot, pos, b, R.node_center[root], c)
+        r_root = R.node_radius[root]
+        stamp = stamp0 + b
+        for g in range(O.group_first.shape[0]):
+            dx = c[0] - O.group_center[g, 0]
+            dy = c[1] - O.group_center[g, 1]
+            dz = c[2] - O.group_center[g, 2]
+            rr = r_root + O.group_radius[g]
+            if dx * dx + dy * dy + dz * dz > rr * rr:
+                continue
+            f = O.group_first[g]
+            for k in range(f, f + O.group_count[g]):
+                o = O.owner[k]
+                if owner_stamp[o] == stamp or mask[o, b] == 0:
+                    continue
+                if not primitive_hit(O.kind, O.dims, O.rot, O.pos, k, c, r_root):
+                    continue
+                kind = -1
+                if _tree_hits_primitive(R, O, b, rot, pos, k, stacks[0], c2):
+                    kind = HIT_OBSTACLE
+                elif O.has_point[k] != 0 and _in_grid(R, b, rot, pos, O.pos[k]):
+                    kind = HIT_INSIDE
+                if kind >= 0:
+                    owner_stamp[o] = stamp
+                    if n_hits < cap:
+                        hits[n_hits, 0] = kind
+                        hits[n_hits, 1] = b
+                        hits[n_hits, 2] = o
+                    n_hits += 1
+                    if first_only:
+                        return n_hits
+    for p in range(pairs.shape[0]):
+        a, b = pairs[p, 0], pairs[p, 1]
+        kind = -1
+        meet = _trees_meet(R, a, b, rot, pos, stacks[0], stacks[1], c, c2)
+        if meet == 2:
+            kind = HIT_SELF
+        elif meet == 1:
+            # a body inside the other needs overlapping roots; its points then lie in the grid
+            _world(rot, pos, a, R.body_point[a], c)
+            _world(rot, pos, b, R.body_point[b], c2)
+            if _in_grid(R, b, rot, pos, c) or _in_grid(R, a, rot, pos, c2):
+                kind = HIT_SELF_INSIDE
+        if kind >= 0:
+            if n_hits < cap:
+                hits[n_hits, 0] = kind
+                hits[n_hits, 1] = a
+                hits[n_hits, 2] = b
+            n_hits += 1
+            if first_only:
+                return n_hits
+    return n_hits
+
+
+@nb.njit(cache=True)
+def _scratch(R, O):
+    nj = R.parent.shape[0]
+    nbody = R.body_root.shape[0]
+    return (np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nbody, 3, 3)), np.empty((nbody, 3)),
+            np.empty((2, _STACK), np.int64), np.full(max(O.n_owners, 1), -1, np.int64))
+
+
+@nb.njit(cache=True)
+def check_states(R, O, mask, pairs, dofs, first_only, stop_at_first_state, hits):
+    """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
+    rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
+    at the first state with a hit (later states stay 0 and unchecked)."""
+    jr, jp, rot, pos, stacks, owner_stamp = _scratch(R, O)
+    n = dofs.shape[0]
+    nbody = R.body_root.shape[0]
+    state_hit = np.zeros(n, np.uint8)
+    hit_state = np.empty(hits.shape[0], np.int64)
+    n_hits = 0
+    for s in range(n):
+        before = n_hits
+        n_hits = check_state(R, O, mask, pairs, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
+                             hits, n_hits, first_only)
+        if n_hits > before:
+            state_hit[s] = 1
+            for h in range(before, min(n_hits, hits.shape[0])):
+                hit_state[h] = s
+            if stop_at_first_state:
+                break
+    return state_hit, hit_state, min(n_hits, hits.shape[0])
+
+
+@nb.njit(cache=True)
+def bisection_order(n):
+    """Interior indices 1..n-1 of a segment cut into n steps, middle first (breadth-first)."""
+    out = np.empty(max(n - 1, 0), np.int64)
+    if n < 2:
+        return out
+    # every split pushes two intervals: at most 2n + 1 ever enter the queue
+    lo_q = np.empty(2 * n + 2, np.int64)
+    hi_q = np.empty(2 * n + 2, np.int64)
+    head, tail, k = 0, 0, 0
+    lo_q[0], hi_q[0] = 0, n
+    tail = 1
+    while head < tail:
+        lo, hi = lo_q[head], hi_q[head]
+        head += 1
+        if hi - lo < 2:
+            continue
+        mid = (lo + hi) // 2
+        out[k] = mid
+        k += 1
+        lo_q[tail], hi_q[tail] = lo, mid
+        tail += 1
+        lo_q[tail], hi_q[tail] = mid, hi
+        tail += 1
+    return out
+
+
+@nb.njit(cache=True)
+def polyline_steps(waypoints, max_step):
+    """Steps per segment so that no dof moves more than max_step between checked states."""
+    m = waypoints.shape[0]
+    steps = np.zeros(max(m - 1, 0), np.int64)
+    for s in range(m - 1):
+        d = 0.0
+        for j in range(waypoints.shape[1]):
+            d = max(d, abs(waypoints[s + 1, j] - waypoints[s, j]))
+        steps[s] = max(1, int(np.ceil(d / max_step - 1e-12)))
+    return steps
+
+
+@nb.njit(cache=True)
+def scan_polyline(R, O, mask, pairs, waypoints, max_step, include_first, start, max_hit_states, first_only,
+                  hit_q, hits):
+    """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
+    its end state, then its interior in bisection order (linear interpolation, L-inf step
+    <= max_step). States before position ``start`` are skipped (to resume after a hit that
+    the exact check cleared). Stops after ``max_hit_states`` states with hits.
+
+    Returns (next_position, n_hit_states, n_hit_rows, total_positions, hit_position int64[],
+    hit_row_state int64[]): ``hit_q[i]`` is the i-th hit state's dof vector and rows
+    ``hits[:n_hit_rows]`` belong to hit states ``hit_row_state``.
+    """
+    jr, jp, rot, pos, stacks, owner_stamp = _scratch(R, O)
+    nbody = R.body_root.shape[0]
+    nv = waypoints.shape[1]
+    steps = polyline_steps(waypoints, max_step)
+    total = (1 if include_first else 0) + steps.sum()
+    hit_position = np.empty(max_hit_states, np.int64)
+    hit_row_state = np.empty(hits.shape[0], np.int64)
+    q = np.empty(nv)
+    n_states = 0
+    n_hits = 0
+    position = 0
+    checked = 0
+    for s in range(-1, steps.shape[0]):
+        if s == -1:
+            if not include_first:
+                continue
+            order = np.zeros(1, np.int64)
+            n = 1
+        else:
+            n = steps[s]
+            if position + n <= start:
+                position += n
+                continue
+            order = np.empty(n, np.int64)
+            order[0] = n
+            order[1:] = bisection_order(n)
+        for i in range(order.shape[0]):
+            if position < start:
+                position += 1
+                continue
+            if s == -1:
+                for j in range(nv):
+                    q[j] = waypoints[0, j]
+            else:
+                t = order[i] / n
+                for j in range(nv):
+                    q[j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
+            before = n_hits
+            n_hits = check_state(R, O, mask, pairs, q, jr, jp, rot, pos, stacks, owner_stamp,
+                                 checked * nbody, hits, n_hits, first_only)
+            checked += 1
+            position += 1
+            if n_hits > before:
+                for j in range(nv):
+                    hit_q[n_states, j] = q[j]
+                hit_position[n_states] = position - 1
+                for h in range(before, min(n_hits, hits.shape[0])):
+                    hit_row_state[h] = n_states
+                n_states += 1
+                if n_states >= max_hit_states:
+                    return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
+    return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state

@@ -1,0 +1,165 @@
+"""World obstacles as flat arrays of solid primitives, grouped for culling.
+
+An :class:`Obstacle` is one shape in the robot's base frame with MoveIt dimension
+conventions (metres): box ``[x, y, z]`` full sizes; sphere ``[radius]``; cylinder and cone
+``[height, radius]`` along z, centred (coal's cone: base at -height/2, tip at +height/2);
+capsule ``[length, radius]`` with ``length`` the cylindrical part. Point clouds come as
+axis-aligned cubes (``voxels``), arbitrary meshes as their triangles (``mesh``).
+
+Primitives and voxels are *solids*: the kernels use the exact distance from a point to the
+solid (0 inside). A mesh obstacle is treated as its surface, the way coal treats a BVH mesh:
+each small triangle becomes a sphere containing it (conservative for surface contact); a
+robot body wholly inside a closed mesh obstacle is not detected (coal does not see it either).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .tree import enclosing_sphere, subdivide
+
+SPHERE, BOX, CYLINDER, CAPSULE, CONE = 0, 1, 2, 3, 4
+KINDS = {"sphere": SPHERE, "box": BOX, "cylinder": CYLINDER, "capsule": CAPSULE, "cone": CONE}
+_DIMS = {"sphere": 1, "box": 3, "cylinder": 2, "capsule": 2, "cone": 2}
+GROUP_SIZE = 32
+"""Primitives of one composite obstacle (mesh, voxels) per culling sphere."""
+MESH_TRIANGLE_EDGE_M = 0.02
+"""Mesh obstacles are cut into triangles with edges <= this before fitting their spheres."""
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    """One world shape; ``pose`` is the 4x4 transform base <- shape (metres)."""
+
+    kind: str
+    """"box" | "sphere" | "cylinder" | "capsule" | "cone" | "voxels" | "mesh"."""
+    dimensions: tuple[float, ...] = ()
+    """Primitive sizes (see the module docstring); for "voxels" ``[edge_m]``."""
+    pose: np.ndarray | None = None
+    """float64[4, 4]; None is the identity."""
+    points: np.ndarray | None = None
+    """"voxels": float64[n, 3] cube centres (shape frame); "mesh": float64[n, 3] vertices."""
+    triangles: np.ndarray | None = None
+    """"mesh" only: int[m, 3] vertex indices."""
+
+
+class PackedObstacles(NamedTuple):
+    """The kernels' view of a world (numba accepts a namedtuple of arrays)."""
+
+    kind: np.ndarray
+    """int64[K]."""
+    dims: np.ndarray
+    """float64[K, 3]: sphere (r, -, -); box half sizes; cylinder/cone (half height, radius, -);
+    capsule (half length, radius, -)."""
+    rot: np.ndarray
+    """float64[K, 3, 3]: base <- primitive rotation."""
+    pos: np.ndarray
+    """float64[K, 3]: primitive centre in the base frame."""
+    owner: np.ndarray
+    """int64[K]: index of the Obstacle this primitive came from."""
+    has_point: np.ndarray
+    """uint8[K]: 1 if ``pos`` lies inside a solid (used to detect an obstacle inside a body)."""
+    group_first: np.ndarray
+    """int64[G]."""
+    group_count: np.ndarray
+    group_center: np.ndarray
+    """float64[G, 3]: a sphere containing every primitive of the group."""
+    group_radius: np.ndarray
+    n_owners: int
+
+
+def _validated(o: Obstacle, where: str) -> np.ndarray:
+    pose = np.eye(4) if o.pose is None else np.asarray(o.pose, np.float64)
+    if pose.shape != (4, 4) or not np.isfinite(pose).all():
+        raise ValueError(f"{where}: pose must be a finite 4x4 matrix")
+    if o.kind in _DIMS:
+        if len(o.dimensions) != _DIMS[o.kind] or not all(np.isfinite(d) and d >= 0 for d in o.dimensions):
+            raise ValueError(f"{where}: {o.kind} needs {_DIMS[o.kind]} non-negative dimensions, got {o.dimensions}")
+    elif o.kind in ("voxels", "mesh"):
+        if o.points is None or np.asarray(o.points).ndim != 2:
+            raise ValueError(f"{where}: {o.kind} needs points")
+    else:
+        raise ValueError(f"{where}: unknown obstacle kind {o.kind!r}")
+    return pose
+
+
+def _primitive_rows(o: Obstacle, pose: np.ndarray) -> tuple[int, np.ndarray, float]:
+    """(kind, dims row, bounding radius about the centre)."""
+    d = np.zeros(3)
+    if o.kind == "sphere":
+        d[0] = o.dimensions[0]
+        bound = d[0]
+    elif o.kind == "box":
+        d[:] = 0.5 * np.asarray(o.dimensions)
+        bound = float(np.linalg.norm(d))
+    else:
+        d[0], d[1] = 0.5 * o.dimensions[0], o.dimensions[1]
+        bound = float(np.hypot(d[0], d[1])) + (d[1] if o.kind == "capsule" else 0.0)
+    return KINDS[o.kind], d, bound
+
+
+def _chunks(centres: np.ndarray) -> list[np.ndarray]:
+    """Spatially coherent index groups of <= GROUP_SIZE (median splits)."""
+    out, stack = [], [np.arange(len(centres))]
+    while stack:
+        ids = stack.pop()
+        if len(ids) <= GROUP_SIZE:
+            out.append(ids)
+            continue
+        c = centres[ids]
+        order = ids[np.argsort(c[:, int(np.argmax(c.max(0) - c.min(0)))], kind="stable")]
+        stack += [order[len(order) // 2 :], order[: len(order) // 2]]
+    return out
+
+
+def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
+    kind, dims, rot, pos, owner, has_point = [], [], [], [], [], []
+    g_first, g_count, g_center, g_radius = [], [], [], []
+    for index, o in enumerate(obstacles):
+        pose = _validated(o, f"obstacle {index}")
+        R, t = pose[:3, :3], pose[:3, 3]
+        if o.kind in KINDS:
+            k, d, bound = _primitive_rows(o, pose)
+            g_first.append(len(kind))
+            g_count.append(1)
+            g_center.append(t.copy())
+            g_radius.append(bound)
+            kind.append(k), dims.append(d), rot.append(R), pos.append(t), owner.append(index), has_point.append(1)
+            continue
+        points = np.asarray(o.points, np.float64).reshape(-1, 3)
+        if o.kind == "voxels":
+            half = 0.5 * float(o.dimensions[0])
+            centres = points @ R.T + t
+            radii = np.full(len(centres), half * np.sqrt(3.0))
+            rows = [(BOX, (half, half, half), R, c, 1) for c in centres]
+        else:
+            tris = np.asarray(o.triangles, np.int64).reshape(-1, 3)
+            if len(tris) and (tris.min() < 0 or tris.max() >= len(points)):
+                raise ValueError(f"obstacle {index}: mesh triangle index out of range")
+            small = subdivide(points @ R.T + t, tris, MESH_TRIANGLE_EDGE_M)
+            spheres = [enclosing_sphere(s) for s in small]
+            centres = np.array([c for c, _ in spheres]).reshape(-1, 3)
+            radii = np.array([r for _, r in spheres])
+            # each sphere contains its triangle; solid spheres are fine for surface contact
+            rows = [(SPHERE, (r, 0.0, 0.0), np.eye(3), c, 0) for c, r in zip(centres, radii, strict=True)]
+        for ids in _chunks(centres):
+            c, r = enclosing_sphere(centres[ids])
+            g_first.append(len(kind))
+            g_count.append(len(ids))
+            g_center.append(c)
+            g_radius.append(r + float(radii[ids].max()))
+            for i in ids:
+                k, d, Ri, ti, hp = rows[i]
+                kind.append(k), dims.append(d), rot.append(Ri), pos.append(ti), owner.append(index), has_point.append(hp)
+    return PackedObstacles(
+        np.array(kind, np.int64), np.array(dims, np.float64).reshape(-1, 3),
+        np.array(rot, np.float64).reshape(-1, 3, 3), np.array(pos, np.float64).reshape(-1, 3),
+        np.array(owner, np.int64), np.array(has_point, np.uint8),
+        np.array(g_first, np.int64), np.array(g_count, np.int64),
+        np.array(g_center, np.float64).reshape(-1, 3), np.array(g_radius, np.float64),
+        len(obstacles),
+    )
