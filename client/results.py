@@ -54,7 +54,7 @@ class PlanResult:
     @classmethod
     def from_reply(cls, reply: Mapping[str, Any]) -> PlanResult:
         """Type a decoded ``plan`` reply; a reply of the wrong shape is a broken peer."""
-        success = reply.get("success")
+        success = reply.get("success", False)  # as MoveIt2Policy reads it: absent means failed
         if not isinstance(success, bool):
             raise _broken(reply, f"'success' must be true or false, got {type(success).__name__}")
         status = reply.get("status", "success" if success else "unknown")
