@@ -1,0 +1,10 @@
+"""bench/ is not part of the installed package: make the repo root importable for its tests."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))

@@ -1,0 +1,30 @@
+"""`python -m bench` end to end on one problem per scenario: a real server, the real client,
+every returned trajectory judged, results written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_bench_plans_three_problems_through_the_server_and_judges_each(tmp_path: Path) -> None:
+    out = tmp_path / "results.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "bench", "--suite", "mbm", "--problems", "1", "--no-mplib", "--no-inprocess",
+         "--no-md", "--out", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr[-2000:]
+    results = json.loads(out.read_text())
+    records = results["records"]["plansidecar"]
+    assert sorted(r["scenario"] for r in records) == ["bookshelf_small", "box", "table_pick"]
+    for record in records:
+        assert record["latency_ms"] > 0
+        assert not record["status"].startswith("error:"), record["status"]
+        if record["success"]:
+            assert record["verdict"] is not None and record["verdict"]["states_checked"] >= record["rows"] > 1
+    assert any(t["target"].startswith("success") for t in results["targets"])
+    assert "PASS" in done.stdout or "FAIL" in done.stdout
