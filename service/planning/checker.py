@@ -6,7 +6,8 @@ A motion between two group states ``qa -> qb`` (straight in joint space) is coll
 when every state on it at a joint-space spacing of at most ``MAX_JOINT_STEP_RAD`` = 0.01 rad
 in every joint (L-infinity), plus ``qb`` itself, is free of contact between the checked pairs
 (:mod:`.scene_geometry`): link meshes against each other, link convex hulls against world
-objects, attached objects against both. The check is discrete: between two checked states no
+objects, attached objects against both. (Every state is first checked with hulls for the self
+pairs too; only states where hulls touch are decided by the meshes.) The check is discrete: between two checked states no
 point of the robot moves further than ``0.01 rad x sum_i r_i`` where ``r_i`` is the largest
 distance of any collision vertex from joint ``i`` (reported per group as
 ``Checker.max_point_step_m``); a contact thinner than that could in principle hide between
@@ -80,7 +81,11 @@ class Checker:
         self._gdata = pin.GeometryData(world.geometry)
         self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, world.geometry,
                                                                               self._gdata)
+        self._fast_gdata = pin.GeometryData(world.fast)
+        self._fast_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, world.fast,
+                                                                                   self._fast_gdata)
         self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, world.geometry, 1)
+        self._fast_pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, world.fast, 1)
         self.states_checked = 0
         self.max_point_step_m = max_point_step(kin, world, group) * MAX_JOINT_STEP_RAD
 
@@ -99,6 +104,8 @@ class Checker:
         q = self.full(np.asarray(q_group, dtype=float))
         if self.prefilter is not None and self.prefilter.certainly_free(q[None, :])[0]:
             return True
+        if not pin.computeCollisions(self.model, self._data, self._fast_manager, q, True):
+            return True
         return not pin.computeCollisions(self.model, self._data, self._manager, q, True)
 
     def states_valid(self, qs_group: np.ndarray) -> bool:
@@ -111,8 +118,20 @@ class Checker:
             q = q[~self.prefilter.certainly_free(q)]
             if len(q) == 0:
                 return True
-        hits = pin.computeCollisionsInParallel(1, self._pool, np.asfortranarray(q.T), True, True)
-        return not bool(np.any(hits))
+        # Hulls everywhere first (about twice as fast); each hull hit is decided by the exact model,
+        # then the scan resumes after it.
+        qt = np.asfortranarray(q.T)
+        begin = 0
+        while begin < len(q):
+            maybe = pin.computeCollisionsInParallel(1, self._fast_pool, qt[:, begin:], True, True)
+            hit = np.flatnonzero(maybe)
+            if len(hit) == 0:
+                return True
+            k = begin + int(hit[0])
+            if pin.computeCollisions(self.model, self._data, self._manager, q[k], True):
+                return False
+            begin = k + 1
+        return True
 
     def motion_valid(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked)."""

@@ -358,4 +358,18 @@ def load(spec: RobotSpec) -> Core:
     from .robots import resolve
 
     kin = load_kinematics(resolve(spec))
-    return Core(kin, load_robot_geometry(kin))
+    core = Core(kin, load_robot_geometry(kin))
+    _warm_up(kin)
+    return core
+
+
+def _warm_up(kin: Kinematics) -> None:
+    """Import and exercise TOPP-RA once, so the first plan does not pay ~1 s of imports."""
+    group = kin.group(None)
+    lo, hi = group.lower, group.upper
+    a = np.clip(np.zeros(group.dof), lo, hi)
+    path = np.stack([a, a + 0.1 * (hi - a), a + 0.2 * (hi - a)])
+    try:
+        toppra_spline(path, group.velocity, group.acceleration)
+    except Exception:  # noqa: BLE001 - a warm-up failure only costs time later
+        pass

@@ -201,7 +201,7 @@ def _resolve_group(srdf: Srdf, g: SrdfGroup, model: pin.Model, seen: frozenset[s
             frame = model.frames[body_frame_id(model, link)]
             parent = frame.parentJoint
             # A link's parent joint belongs to the group only if the link is that joint's child body.
-            if parent != 0 and frame.previousFrame == model.getFrameId(model.names[parent]):
+            if parent != 0 and frame.parentFrame == model.getFrameId(model.names[parent]):
                 joints.append(model.names[parent])
     for sub in g.subgroups:
         sg = srdf.group(sub)
@@ -239,11 +239,11 @@ def _tip_link(model: pin.Model, srdf: Srdf, gdef: GroupDef) -> str:
             if last in model.supports[model.frames[body_frame_id(model, link)].parentJoint]:
                 return link
     body = next(i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY and f.parentJoint == last
-                and f.previousFrame == model.getFrameId(model.names[last]))
+                and f.parentFrame == model.getFrameId(model.names[last]))
     while True:
         children = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.FIXED_JOINT
-                    and f.previousFrame == body]
-        bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY and f.previousFrame in children]
+                    and f.parentFrame == body]
+        bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY and f.parentFrame in children]
         if len(bodies) == 1:
             body = bodies[0]
             continue

@@ -37,6 +37,9 @@ class World:
     """Built geometry of one scene (at one version), ready for collision queries."""
 
     geometry: pin.GeometryModel
+    """Exact answers: link meshes for self pairs, hulls against the world."""
+    fast: pin.GeometryModel
+    """Same bodies, hulls for the self pairs too: a free answer here is free in ``geometry``."""
     names: list[str]
     """Per geometry object: the link or object name reported in collision details."""
     robot_bodies: int
@@ -144,17 +147,21 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             names.append(obj.id)
 
     allowed = {frozenset(p) for p in scene.allowed_collisions}
+    fast = pin.GeometryModel()
+    for o in gm.geometryObjects:
+        fast.addGeometryObject(o)
     pair_names: list[tuple[str, str]] = []
 
-    def add(i: int, j: int) -> None:
+    def add(i: int, j: int, fast_i: int | None = None, fast_j: int | None = None) -> None:
         a, b = names[i], names[j]
         if frozenset((a, b)) in allowed or a == b:
             return
         gm.addCollisionPair(pin.CollisionPair(i, j))
+        fast.addCollisionPair(pin.CollisionPair(i if fast_i is None else fast_i, j if fast_j is None else fast_j))
         pair_names.append((a, b))
 
     for i, j in robot.self_pairs:
-        add(i, j)
+        add(i, j, n + i, n + j)
     for w in world_ids:
         for k in range(n):
             add(n + k, w)
@@ -163,5 +170,5 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             add(idx, w)
         for k in range(n):
             if robot.link_of[k] not in skip:
-                add(idx, k)
-    return World(gm, names, n, pair_names, bool(world_ids or attached_ids))
+                add(idx, k, None, n + k)
+    return World(gm, fast, names, n, pair_names, bool(world_ids or attached_ids))
