@@ -82,6 +82,7 @@ class _Channel:
         self.pending: dict[int, asyncio.Future[dict[str, Any]]] = {}
         self.retired = False
         self.closed = False
+        self.close_error: BaseException = PlannerConnectionError("the client was closed")
         self.socket = context.socket(zmq.DEALER)
         self.socket.setsockopt(zmq.LINGER, 0)
         # Queue requests only on completed connections: with several endpoints a dead server
@@ -101,6 +102,13 @@ class _Channel:
     async def send(self, body: bytes) -> None:
         try:
             await self.socket.send_multipart([b"", body])
+        except asyncio.CancelledError:
+            # Closing the socket cancels a send still waiting for a connection; a cancel that
+            # was not requested of this task is that close, not the caller giving up.
+            task = asyncio.current_task()
+            if self.closed and task is not None and not task.cancelling():
+                raise self.close_error from None
+            raise
         except zmq.ZMQError as exc:
             raise PlannerConnectionError(f"cannot send to {', '.join(self.endpoints)}: {exc}") from exc
 
@@ -120,9 +128,10 @@ class _Channel:
         if self.closed:
             return
         self.closed = self.retired = True
+        self.close_error = error or PlannerConnectionError("the client was closed")
         for future in self.pending.values():
             if not future.done():
-                future.set_exception(error or PlannerConnectionError("the client was closed"))
+                future.set_exception(self.close_error)
         self.pending.clear()
         try:
             self.reader.cancel()
@@ -317,6 +326,8 @@ class AsyncPlannerClient:
             raise PlannerTimeoutError(endpoint, timeout_ms, self._endpoints) from None
         finally:
             channel.forget(request_id)
+            if future.done() and not future.cancelled():
+                future.exception()  # seen: the call has raised (or returned) on its own terms
         if "error" in reply:
             raise ServerError(str(reply["error"]), endpoint)
         return reply

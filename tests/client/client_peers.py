@@ -30,8 +30,10 @@ def echoing(fields: dict[str, Any]) -> Reply:
 
 
 class ScriptedPeer:
-    def __init__(self, reply: Reply) -> None:
+    def __init__(self, reply: Reply, *, delimiter: bool = True) -> None:
+        """``delimiter=False`` answers ``[identity, body]``, dropping the request's empty frame."""
         self._reply = reply
+        self._delimiter = delimiter
         self._context = zmq.Context()
         self._socket = self._context.socket(zmq.ROUTER)
         self._socket.setsockopt(zmq.LINGER, 0)
@@ -39,6 +41,8 @@ class ScriptedPeer:
         self.endpoint = f"tcp://127.0.0.1:{port}"
         self.port = port
         self.requests: list[dict[str, Any]] = []
+        self.envelopes: list[list[bytes]] = []
+        """The frames between the identity and the body of each request."""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, daemon=True)
         self._thread.start()
@@ -52,9 +56,11 @@ class ScriptedPeer:
             frames = self._socket.recv_multipart()
             request = msgpack.unpackb(frames[-1], raw=False)
             self.requests.append(request)
+            self.envelopes.append(frames[1:-1])
             body = self._reply(request)
             if body is not None:
-                self._socket.send_multipart([*frames[:-1], body])
+                envelope = frames[:-1] if self._delimiter else frames[:1]
+                self._socket.send_multipart([*envelope, body])
 
     def close(self) -> None:
         self._stop.set()
