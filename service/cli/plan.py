@@ -53,10 +53,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--sample-dt", type=float, default=None, metavar="S", help="seconds between trajectory rows")
     p.add_argument("--seed", type=int, default=0, help="random seed of an in-process plan (default 0)")
     remote = p.add_argument_group("running server (any of these selects it instead of planning in process)")
-    remote.add_argument("--host", default=None, help="server host (default 127.0.0.1 when --port is given)")
-    remote.add_argument("--port", type=int, default=None, help="server port (default 5556 when --host is given)")
+    remote.add_argument("--host", default=None,
+                        help="server host (with --port alone: $PLANSIDECAR_HOST, else 127.0.0.1)")
+    remote.add_argument("--port", type=int, default=None,
+                        help="server port (with --host alone: $PLANSIDECAR_PORT, else 5556)")
     remote.add_argument("--token", default=None,
-                        help="api token (default: $PLANSIDECAR_API_TOKEN); sent in plaintext over TCP")
+                        help="api token (default: $PLANSIDECAR_API_TOKEN or $MOVEIT2_API_TOKEN); "
+                             "sent in plaintext over TCP")
     remote.add_argument("--timeout-ms", type=int, default=None,
                         help="how long to wait for the plan reply (default: planning time + 10 s)")
     p.add_argument("-o", "--output", type=Path, default=None, metavar="FILE",
@@ -125,15 +128,19 @@ def _plan(args: argparse.Namespace, data: dict[str, Any]) -> tuple[Any, Any]:
         return run_, trajectory_file(run_, data)
     from plansidecar.client.endpoints import tcp_endpoint
 
+    from .serve import TOKEN_ENV
+
+    host = args.host or os.environ.get("PLANSIDECAR_HOST") or "127.0.0.1"
+    if host in ("0.0.0.0", "::", "*"):
+        host = "127.0.0.1"  # the server's bind-everything address, reached locally (as ping does)
     try:
-        endpoint = tcp_endpoint(args.host or "127.0.0.1", args.port or 5556)
+        port = args.port or int(os.environ.get("PLANSIDECAR_PORT") or 5556)
+        endpoint = tcp_endpoint(host, port)
     except ValueError as exc:
-        raise PlanRunError(str(exc)) from None
-    token = args.token or os.environ.get("PLANSIDECAR_API_TOKEN") or None
-    run_, health = plan_runs.remote(endpoint, token, data, args.timeout_ms)
+        raise PlanRunError(f"server address: {exc}") from None
+    token = args.token or next((os.environ[n] for n in TOKEN_ENV if os.environ.get(n)), None)
+    run_, health = plan_runs.remote(endpoint, token, data, args.timeout_ms, expect_robot=args.robot)
     served = health.get("robot")
-    if explicit_robot and args.robot and served and served != args.robot:
-        raise PlanRunError(f"the server at {endpoint} plans for {served!r}, not {args.robot!r}")
     spec = spec_from_args(args) if explicit_robot else (
         RobotSpec(name=served) if served in builtin_robot_names() else None)
     if spec is not None:
@@ -180,6 +187,10 @@ def _summary(reply: dict[str, Any], where: str, group: str | None) -> str:
         lines.append(f"duration   {duration:.3f} s  ({len(rows)} rows, every {dt:.3f} s)")
         shown = " ".join(names) if len(names) <= 8 else f"{' '.join(names[:3])} ... {names[-1]}"
         lines.append(f"joints     {group + ': ' if group else ''}{shown}")
+    if reply.get("planner_id") or isinstance(reply.get("planning_time_s"), int | float):
+        took = reply.get("planning_time_s")
+        lines.append(f"planner    {reply.get('planner_id', '?')}"
+                     + (f", {float(took):.3f} s" if isinstance(took, int | float) else ""))
     timings = reply.get("timings")
     if isinstance(timings, dict) and timings:
         parts = ", ".join(f"{k} {float(v):.3f}" for k, v in timings.items() if isinstance(v, int | float))

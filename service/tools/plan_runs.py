@@ -67,9 +67,12 @@ def in_process(spec: RobotSpec, data: dict[str, Any], seed: int) -> PlanRun:
     return PlanRun(dict(outcome.reply), info, spec, "in process")
 
 
-def remote(endpoint: str, api_token: str | None, data: dict[str, Any], timeout_ms: int | None) -> tuple[
-        PlanRun, dict[str, Any]]:
-    """Ping, then plan on the server at ``endpoint``; returns the run and the ping reply."""
+def remote(endpoint: str, api_token: str | None, data: dict[str, Any], timeout_ms: int | None,
+           expect_robot: str | None = None) -> tuple[PlanRun, dict[str, Any]]:
+    """Ping, then plan on the server at ``endpoint``; returns the run and the ping reply.
+
+    With ``expect_robot``, a server running another robot is refused before anything is planned.
+    """
     from plansidecar.client import errors
     from plansidecar.client.sync import PlannerClient
 
@@ -83,6 +86,9 @@ def remote(endpoint: str, api_token: str | None, data: dict[str, Any], timeout_m
     try:
         with Progress(f"connecting to {endpoint}"):
             health = client.ping(timeout_ms=ping_timeout_ms)
+        served = health.get("robot")
+        if expect_robot and served and served != expect_robot:
+            raise PlanRunError(f"the server at {endpoint} plans for {served!r}, not {expect_robot!r}")
         with Progress(f"planning on {endpoint} (budget {budget_s:g} s)"):
             reply = client.request("plan", data)
     except errors.PlannerTimeoutError as exc:
