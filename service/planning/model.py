@@ -17,7 +17,13 @@ import numpy as np
 import pinocchio as pin
 
 from .api import GroupInfo, RobotInfo
-from .robots import DEFAULT_ACCELERATION_PER_VELOCITY, DEFAULT_VELOCITY_RAD_S, GroupDef, RobotFiles, RobotSpecError
+from .robots import (
+    DEFAULT_ACCELERATION_PER_VELOCITY,
+    DEFAULT_VELOCITY_RAD_S,
+    GroupDef,
+    RobotFiles,
+    RobotSpecError,
+)
 from .srdf import Srdf, SrdfGroup, parse_srdf
 
 GENERIC_ALIASES = ("arm", "manipulator")

@@ -6,16 +6,14 @@ adjacent nor disabled, and samples straight segments between rows at 0.005 rad.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Any
 
 import coal
 import numpy as np
 import pinocchio as pin
 
 from plansidecar.protocol import parse_plan, parse_world_update
-from plansidecar.service.planning import PlanJob, RobotSpec, load_core
+from plansidecar.service.planning import PlanJob, RobotSpec
 from plansidecar.service.scenes import SceneSnapshot, apply_update
 
 DATA = Path(__file__).resolve().parents[1] / "data"

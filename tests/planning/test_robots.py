@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from planning_support import DATA, MBM_PANDA
 
 from plansidecar.service.planning import RobotSpec, RobotSpecError, builtin_robot_names, describe
-
-from planning_support import DATA, MBM_PANDA
 
 
 def test_every_builtin_robot_loads_with_an_arm_group_inside_its_limits():
@@ -69,9 +68,9 @@ def test_missing_urdf_is_a_spec_error():
 
 
 def test_self_collision_pairs_are_computed_for_a_robot_without_srdf_entries():
-    from plansidecar.service.planning import load_core
-
     from planning_support import job
+
+    from plansidecar.service.planning import load_core
 
     core = load_core(RobotSpec("ur3"))
     assert frozenset(("upper_arm_link", "forearm_link")) in core.robot.disabled_links
