@@ -308,7 +308,10 @@ class AsyncPlannerClient:
         message: dict[str, Any] = {"endpoint": endpoint, "data": data, "request_id": request_id}
         if self._api_token:
             message["api_token"] = self._api_token
-        body = encode(message)
+        try:
+            body = encode(message)
+        except (TypeError, ValueError, OverflowError) as exc:  # a value msgpack has no type for
+            raise InvalidRequestError("invalid_request", f"cannot encode the request: {exc}") from None
         if len(body) > self._max_request_bytes:
             raise InvalidRequestError(
                 "invalid_request",

@@ -118,3 +118,10 @@ def test_closing_the_blocking_client_stops_its_helper_thread(recorder: ScriptedP
     assert not [t for t in threading.enumerate() if t.ident not in before and t.name == "plansidecar-client"]
     with pytest.raises(PlannerConnectionError, match="closed"):
         client.ping()
+
+
+async def test_a_value_msgpack_cannot_encode_is_refused_before_sending(recorder: ScriptedPeer) -> None:
+    async with AsyncPlannerClient(recorder.endpoint) as client:
+        with pytest.raises(InvalidRequestError, match="encode"):
+            await client.request("ping", {"note": {1, 2}})
+    assert recorder.requests == []

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 
 import pytest
-from client_peers import ScriptedPeer
+from client_peers import ScriptedPeer, echoing
 
 from plansidecar.client import PlannerPolicy, create_policy
 
@@ -174,3 +175,19 @@ def test_create_policy_explicit_kwargs_override_the_uri() -> None:
 def test_create_policy_refuses_unknown_providers_and_bad_uris(provider: object) -> None:
     with pytest.raises(ValueError):
         create_policy(provider)
+
+
+@pytest.mark.parametrize("host", ["", "tcp://127.0.0.1", "host/path", "host:5556", 3])
+def test_a_host_that_is_not_a_bare_hostname_or_ip_is_refused(make_policy: MakePolicy, host: object) -> None:
+    with pytest.raises(ValueError, match="host"):
+        make_policy(host=host)
+
+
+def test_endpoints_keyword_spreads_the_policy_over_several_servers(make_policy: MakePolicy) -> None:
+    with ScriptedPeer(echoing({"status": "ok"})) as a, ScriptedPeer(echoing({"status": "ok"})) as b:
+        policy = make_policy(endpoints=[a.endpoint, b.endpoint], timeout_ms=3000)
+        policy.client.ping()
+        time.sleep(0.2)  # let both connections complete before counting the round-robin
+        for _ in range(6):
+            policy.client.ping()
+        assert a.requests and b.requests
