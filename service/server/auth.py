@@ -3,6 +3,11 @@
 The token is compared in constant time and never logged. Peers are keyed by their address
 (ZMQ's ``Peer-Address``), not their identity: a ROUTER gives every new connection a new
 identity, so keying by identity would let a guesser reset its count by reconnecting.
+
+Past the limit, a bad token is answered ``rate_limited`` and no longer logged one by one; the
+right token is still accepted, so an agent with a stale token cannot lock out the other agents
+on its host (which share its address). Guessing stays hopeless because tokens are long, and
+the limit keeps a guesser from flooding the logs.
 """
 
 from __future__ import annotations
@@ -39,11 +44,10 @@ class TokenGate:
         start, count = self._failures.get(peer, (now, 0))
         if now - start > self._window_s:
             start, count = now, 0
-        if count >= self._limit:
-            # Refused without comparing, so a guesser learns nothing until the window ends.
-            return "rate_limited"
         if token is not None and hmac.compare_digest(token.encode(), self._token):
             return "ok"
+        if count >= self._limit:
+            return "rate_limited"
         count += 1
         self._failures[peer] = (start, count)
         self._failures.move_to_end(peer)

@@ -203,13 +203,19 @@ class WorkerPool:
         return ticket.future
 
     def fail_all(self, reply: dict[str, Any]) -> None:
-        """Settle every queued and running job with ``reply`` (shutdown past its timeout)."""
+        """Settle every queued and running job with ``reply``; kill the workers that were busy.
+
+        Only for shutdown past its timeout: a busy worker would not read ``stop`` until its
+        plan ends, and nobody waits for that plan any more.
+        """
+        self._stopping = True
         while self._queue:
             self._queue.popleft().settle(PoolResult(dict(reply)))
         for w in self._workers:
             if w is not None and w.ticket is not None:
                 ticket, w.ticket = w.ticket, None
                 ticket.settle(PoolResult(dict(reply)))
+                self._retire(w, "abandoned at shutdown")
 
     def _idle(self) -> _Worker | None:
         for w in self._workers:

@@ -47,8 +47,10 @@ def test_repeated_bad_tokens_are_rate_limited(server_factory) -> None:
         codes = [error_code(peer.call({"endpoint": "ping", "api_token": f"guess{i}"})) for i in range(12)]
         assert codes[:10] == ["unauthorized"] * 10
         assert codes[10:] == ["rate_limited"] * 2
-        # Even the right token is not compared while the window lasts: guessing learns nothing.
-        assert error_code(peer.call({"endpoint": "ping", "api_token": TOKEN})) == "rate_limited"
+    with Peer(server.endpoint) as other_agent_on_the_same_host:
+        assert other_agent_on_the_same_host.call({"endpoint": "ping", "api_token": TOKEN})["status"] == "ok"
+        assert error_code(other_agent_on_the_same_host.call({"endpoint": "ping"})) == "rate_limited"
+    assert server.output()[1].count("rate limiting") == 1
 
 
 def test_token_from_environment_is_required(server_factory) -> None:

@@ -88,3 +88,29 @@ def test_sigterm_answers_the_plan_in_flight_then_exits_0(server_factory) -> None
     assert reply["request_id"] == "in-flight" and status_code(reply) == "timed_out"
     assert server.process.wait(30) == 0
     assert "nanobind" not in server.output()[1]
+
+
+def test_hung_worker_is_answered_timed_out_at_the_deadline_and_replaced(server_factory) -> None:
+    server = server_factory("--workers", "1", "--deadline-margin", "0.5")
+    (worker,) = server.worker_pids()
+    with Peer(server.endpoint) as peer:
+        peer.send({"endpoint": "plan", "request_id": "hung", "data": caged_goal(1.0)})
+        wait_until(lambda: running(server, 1))
+        os.kill(worker, signal.SIGSTOP)  # it can no longer answer, however long we wait
+        reply = peer.receive(30_000)
+    assert reply["request_id"] == "hung" and status_code(reply) == "timed_out" and "replaced" in reply["status"]
+    assert server.request({"endpoint": "plan", "data": quick_goal()}, timeout_ms=60_000)["success"] is True
+    assert worker not in server.worker_pids()
+
+
+def test_second_sigterm_forces_exit_and_still_answers_the_plan_in_flight(server_factory) -> None:
+    server = server_factory("--workers", "1")
+    with Peer(server.endpoint, zmq.REQ) as planner:
+        planner.send({"endpoint": "plan", "request_id": "cut", "data": caged_goal(10.0)})
+        wait_until(lambda: running(server, 1))
+        server.process.send_signal(signal.SIGTERM)
+        wait_until(lambda: "error" in server.request({"endpoint": "ping"}), what="shutting_down replies")
+        server.process.send_signal(signal.SIGTERM)
+        reply = planner.receive(5_000)
+    assert reply == {"error": "shutting_down:server stopped before the plan finished", "request_id": "cut"}
+    assert server.process.wait(10) == 1
