@@ -215,7 +215,11 @@ class PlannerPolicy:
         goal = f"target_pose={target_pose!r}, target_joints={target_joints!r}, planning_group={planning_group!r}"
         return data, goal
 
-    def _start_state(self, observation: Mapping[str, Any]) -> list[float] | None:
+    def _start_state(self, observation: Any) -> list[float] | None:
+        if not isinstance(observation, Mapping):
+            logger.warning("observation_dict is a %s, not a dict; the server will plan from its last known state",
+                           type(observation).__name__)
+            return None
         try:
             return joint_state_from_observation(observation, self._robot_state_keys)
         except (TypeError, ValueError) as exc:

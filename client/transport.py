@@ -167,7 +167,8 @@ class _Channel:
         request_id = reply.get("request_id")
         if request_id is None:
             return self._unreadable("the reply carries no request_id", body)
-        future = self.pending.pop(request_id, None) if isinstance(request_id, int) else None
+        ours = isinstance(request_id, int) and not isinstance(request_id, bool)
+        future = self.pending.pop(request_id, None) if ours else None
         if future is None or future.done():
             self.owner.late_replies += 1
             logger.debug("dropped a reply to request %r: its call already gave up", request_id)

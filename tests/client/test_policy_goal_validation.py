@@ -132,3 +132,11 @@ def test_numpy_goals_and_state_are_sent_as_plain_lists(policy: PlannerPolicy, re
     data = sent_plan(recorder)
     assert data["joint_state"] == [0.0] * 7
     assert data["target_pose"] == [0.3, 0.0, 0.4, 1.0, 0.0, 0.0, 0.0]
+
+
+def test_an_unreadable_start_state_degrades_to_the_servers_last_known_state(
+    policy: PlannerPolicy, recorder: ScriptedPeer
+) -> None:
+    with pytest.raises(RuntimeError):
+        policy.get_actions_sync({"observation.state": "0,0,0"}, "", target_joints=JOINTS)
+    assert sent_plan(recorder)["joint_state"] is None
