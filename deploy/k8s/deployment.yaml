@@ -54,9 +54,9 @@ spec:
           resources:
             requests:
               cpu: "2"
-              memory: 1Gi
+              memory: 512Mi  # ~200 MiB per worker + ~35 MiB server (panda, measured)
             limits:
-              memory: 3Gi
+              memory: 2Gi
           # ping answers from the event loop even while every worker is busy planning, so a
           # long plan never fails a probe; it fails when the process is stuck or gone.
           startupProbe:

@@ -126,7 +126,7 @@ def _plan(args: argparse.Namespace, data: dict[str, Any]) -> tuple[Any, Any]:
         spec = spec_from_args(args)
         run_ = plan_runs.in_process(spec, data, args.seed)
         return run_, trajectory_file(run_, data)
-    from plansidecar.client.endpoints import tcp_endpoint
+    from plansidecar.client import tcp_endpoint
 
     from .serve import TOKEN_ENV
 

@@ -26,7 +26,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..planning.api import RobotSpec
-    from ..tools.robot_spec import RobotLoadError, load_kinematics, spec_from_json
+    from ..tools.progress import Progress
+    from ..tools.robot_spec import RobotLoadError, load_kinematics, spec_from_json, spec_label
     from ..tools.trajectory_file import TrajectoryFileError, load
     from ..tools.view_data import ViewDataError, build_view_data
     from ..tools.view_html import render_html
@@ -44,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
         traj.group = args.group
     try:
         spec = RobotSpec(name=args.robot) if args.robot else spec_from_json(traj.robot)
-        print(f"loading robot {spec.name or spec.urdf or spec.config} ...", file=sys.stderr)
-        kinematics = load_kinematics(spec)
+        with Progress(f"loading robot {spec_label(spec)}"):
+            kinematics = load_kinematics(spec)
         view = build_view_data(traj, kinematics)
     except (RobotLoadError, ViewDataError) as exc:
         raise CliError(str(exc)) from None

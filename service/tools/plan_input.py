@@ -13,6 +13,8 @@ from typing import Any
 
 from plansidecar.protocol import ProtocolError, parse_plan, parse_world_update
 
+WORLD_KEYS = frozenset({"is_diff", "collision_objects", "attached_collision_objects", "allowed_collisions", "octomap"})
+
 
 class PlanInputError(ValueError):
     """An argument that does not say what ``plan`` needs; the message names the flag."""
@@ -83,6 +85,9 @@ def world_file(path: Path) -> dict[str, Any]:
             if isinstance(value.get(key), dict):
                 value = value[key]
                 break
+    if not isinstance(value, dict) or not WORLD_KEYS & value.keys():
+        raise PlanInputError(f"--world: {path} holds no world_update (a map with any of "
+                             f"{', '.join(sorted(WORLD_KEYS))})")
     try:
         parse_world_update(value)
     except ProtocolError as exc:

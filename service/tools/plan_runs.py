@@ -11,6 +11,7 @@ from typing import Any
 
 from ..planning.api import RobotInfo, RobotSpec
 from .progress import Progress
+from .robot_spec import spec_label
 
 DEFAULT_PLANNING_TIME_S = 5.0
 """The server's default budget for a request without allowed_planning_time."""
@@ -43,7 +44,7 @@ def in_process(spec: RobotSpec, data: dict[str, Any], seed: int) -> PlanRun:
     from ..planning.api import PlanJob
     from ..scenes import SceneStore
 
-    with Progress(f"loading robot {spec.name if not (spec.urdf or spec.config) else spec.urdf or spec.config}"):
+    with Progress(f"loading robot {spec_label(spec)}"):
         try:
             core = load_core(spec)
         except RobotSpecError as exc:
@@ -73,8 +74,7 @@ def remote(endpoint: str, api_token: str | None, data: dict[str, Any], timeout_m
 
     With ``expect_robot``, a server running another robot is refused before anything is planned.
     """
-    from plansidecar.client import errors
-    from plansidecar.client.sync import PlannerClient
+    from plansidecar.client import PlannerClient, PlannerTimeoutError, PlanSidecarError, ServerError
 
     budget_s = float(data.get("allowed_planning_time") or DEFAULT_PLANNING_TIME_S)
     plan_timeout_ms = timeout_ms or int(1000 * (budget_s + REPLY_MARGIN_S))
@@ -91,13 +91,13 @@ def remote(endpoint: str, api_token: str | None, data: dict[str, Any], timeout_m
             raise PlanRunError(f"the server at {endpoint} plans for {served!r}, not {expect_robot!r}")
         with Progress(f"planning on {endpoint} (budget {budget_s:g} s)"):
             reply = client.request("plan", data)
-    except errors.PlannerTimeoutError as exc:
+    except PlannerTimeoutError as exc:
         raise PlanRunError(f"no reply from {endpoint} within {exc.timeout_ms} ms; is `plansidecar serve` "
                            "running there?") from None
-    except errors.ServerError as exc:
+    except ServerError as exc:
         hint = " (pass --token or set PLANSIDECAR_API_TOKEN)" if exc.code == "unauthorized" else ""
         raise PlanRunError(f"server at {endpoint} refused: {exc.error}{hint}") from None
-    except errors.PlanSidecarError as exc:
+    except PlanSidecarError as exc:
         raise PlanRunError(f"{endpoint}: {exc}") from None
     finally:
         client.close()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from dataclasses import asdict, fields
+from pathlib import Path
 from typing import Any
 
 from ..planning.api import RobotSpec
@@ -15,8 +16,12 @@ class RobotLoadError(ValueError):
 
 
 def spec_to_json(spec: RobotSpec) -> dict[str, Any]:
+    """File paths made absolute, so the trajectory file still names the robot from another folder."""
     body = asdict(spec)
-    body["package_dirs"] = list(spec.package_dirs)
+    for key in ("urdf", "srdf", "config"):
+        if body[key]:
+            body[key] = str(Path(os.path.expanduser(body[key])).resolve())
+    body["package_dirs"] = [str(Path(os.path.expanduser(d)).resolve()) for d in spec.package_dirs]
     return body
 
 
@@ -57,3 +62,8 @@ def spec_from_args(args: Any, env: Mapping[str, str] | None = None) -> RobotSpec
     name = args.robot or env.get("PLANSIDECAR_ROBOT") or "panda"
     return RobotSpec(name=name, urdf=args.urdf, srdf=args.srdf, package_dirs=tuple(args.package_dir),
                      config=args.robot_config)
+
+
+def spec_label(spec: RobotSpec) -> str:
+    """What a progress line calls the robot: the custom file when there is one, else the built-in."""
+    return spec.config or spec.urdf or spec.name or "panda"

@@ -179,3 +179,18 @@ def test_plan_for_another_robot_than_the_server_runs_is_refused(server: int) -> 
     proc = run_cli("plan", "--port", str(server), "--token", TOKEN, "--robot", "ur5", "--target-joints", GOAL)
     assert proc.returncode == 2
     assert "plans for 'panda', not 'ur5'" in proc.stderr
+
+
+def test_a_world_file_that_holds_no_world_is_refused_by_name(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    problems = tmp_path / "problems.json"
+    problems.write_text(json.dumps({"scenario": "table", "problems": [{"world": {}}]}))
+    assert main(["plan", "--target-joints", GOAL, "--world", str(problems)]) == 2
+    err = capsys.readouterr().err
+    assert f"--world: {problems} holds no world_update" in err
+
+
+def test_a_world_with_a_bad_object_names_the_object(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    world = tmp_path / "scene.yaml"
+    world.write_text("collision_objects:\n  - id: table\n    primitives: [{type: box, dimensions: [1, 1]}]\n")
+    assert main(["plan", "--target-joints", GOAL, "--world", str(world)]) == 2
+    assert "collision object 'table'.primitives[0].dimensions: expected 3 numbers, got 2" in capsys.readouterr().err
