@@ -92,6 +92,9 @@ class SphereChecker:
         self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
         for o, b in allowed:
             self._mask[o, b] = 0
+        if not len(obstacles):
+            self._mask[:] = 0
+        self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))
         self._hits = np.zeros((max_hits, 3), np.int64)
         self.nv = j.nv
 
@@ -113,7 +116,7 @@ class SphereChecker:
         state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
         False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
         dofs = self._dofs(states).reshape(-1, self.nv)
-        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._pairs, dofs,
+        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._active, self._pairs, dofs,
                                              not all_pairs, stop_at_first, self._hits)
         return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
 
@@ -135,7 +138,7 @@ class SphereChecker:
         w = self._dofs(waypoints).reshape(-1, self.nv)
         hit_q = np.empty((max_hit_states, self.nv))
         nxt, n_states, n_rows, total, positions, row_state = k.scan_polyline(
-            self._r, self._o, self._mask, self._pairs, w, float(max_step_rad), include_first, start,
+            self._r, self._o, self._mask, self._active, self._pairs, w, float(max_step_rad), include_first, start,
             max_hit_states, False, hit_q, self._hits)
         return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
                           self._hits[:n_rows].copy(), row_state[:n_rows].copy())

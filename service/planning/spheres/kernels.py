@@ -97,38 +97,38 @@ def primitive_hit(kind, dims, rot, pos, k, p, r):
 
 
 @nb.njit(cache=True)
-def _in_grid(R, b, rot, pos, p):
+def _in_grid(rb, b, rot, pos, p):
     """Whether world point p falls in a marked cell of body b's containment grid."""
     wx, wy, wz = p[0] - pos[b, 0], p[1] - pos[b, 1], p[2] - pos[b, 2]
     lx = rot[b, 0, 0] * wx + rot[b, 1, 0] * wy + rot[b, 2, 0] * wz
     ly = rot[b, 0, 1] * wx + rot[b, 1, 1] * wy + rot[b, 2, 1] * wz
     lz = rot[b, 0, 2] * wx + rot[b, 1, 2] * wy + rot[b, 2, 2] * wz
-    h = R.grid_cell_m[b]
-    ix = int(np.floor((lx - R.grid_origin[b, 0]) / h))
-    iy = int(np.floor((ly - R.grid_origin[b, 1]) / h))
-    iz = int(np.floor((lz - R.grid_origin[b, 2]) / h))
-    nx, ny, nz = R.grid_dims[b, 0], R.grid_dims[b, 1], R.grid_dims[b, 2]
+    h = rb.grid_cell_m[b]
+    ix = int(np.floor((lx - rb.grid_origin[b, 0]) / h))
+    iy = int(np.floor((ly - rb.grid_origin[b, 1]) / h))
+    iz = int(np.floor((lz - rb.grid_origin[b, 2]) / h))
+    nx, ny, nz = rb.grid_dims[b, 0], rb.grid_dims[b, 1], rb.grid_dims[b, 2]
     if ix < 0 or iy < 0 or iz < 0 or ix >= nx or iy >= ny or iz >= nz:
         return False
-    return R.grid_cells[R.grid_offset[b] + (ix * ny + iy) * nz + iz] != 0
+    return rb.grid_cells[rb.grid_offset[b] + (ix * ny + iy) * nz + iz] != 0
 
 
 @nb.njit(cache=True)
-def _tree_hits_primitive(R, O, b, rot, pos, k, stack, c):
+def _tree_hits_primitive(rb, ob, b, rot, pos, k, stack, c):
     """Whether some fine sphere of body b meets primitive k (descending from the root)."""
     top = 0
-    stack[0] = R.body_root[b]
+    stack[0] = rb.body_root[b]
     while top >= 0:
         node = stack[top]
         top -= 1
-        _world(rot, pos, b, R.node_center[node], c)
-        if primitive_hit(O.kind, O.dims, O.rot, O.pos, k, c, R.node_radius[node]):
-            n = R.node_n_children[node]
+        _world(rot, pos, b, rb.node_center[node], c)
+        if primitive_hit(ob.kind, ob.dims, ob.rot, ob.pos, k, c, rb.node_radius[node]):
+            n = rb.node_n_children[node]
             if n == 0:
                 return True
             if top + n >= stack.shape[0]:
                 return True  # out of stack: say "maybe" rather than guess
-            f = R.node_first_child[node]
+            f = rb.node_first_child[node]
             for j in range(n):
                 top += 1
                 stack[top] = f + j
@@ -136,31 +136,31 @@ def _tree_hits_primitive(R, O, b, rot, pos, k, stack, c):
 
 
 @nb.njit(cache=True)
-def _trees_meet(R, a, b, rot, pos, stack_a, stack_b, ca, cb):
+def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
     """2 if some fine sphere of body a meets one of body b, 1 if only coarser spheres meet
     (the roots overlap), 0 if the roots are apart."""
     roots_meet = 0
     top = 0
-    stack_a[0] = R.body_root[a]
-    stack_b[0] = R.body_root[b]
+    stack_a[0] = rb.body_root[a]
+    stack_b[0] = rb.body_root[b]
     while top >= 0:
         na, nb_ = stack_a[top], stack_b[top]
         top -= 1
-        _world(rot, pos, a, R.node_center[na], ca)
-        _world(rot, pos, b, R.node_center[nb_], cb)
-        ra, rb = R.node_radius[na], R.node_radius[nb_]
+        _world(rot, pos, a, rb.node_center[na], ca)
+        _world(rot, pos, b, rb.node_center[nb_], cb)
+        rad_a, rad_b = rb.node_radius[na], rb.node_radius[nb_]
         dx, dy, dz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
-        if dx * dx + dy * dy + dz * dz > (ra + rb) * (ra + rb):
+        if dx * dx + dy * dy + dz * dz > (rad_a + rad_b) * (rad_a + rad_b):
             continue
         roots_meet = 1
-        ka, kb = R.node_n_children[na], R.node_n_children[nb_]
+        ka, kb = rb.node_n_children[na], rb.node_n_children[nb_]
         if ka == 0 and kb == 0:
             return 2
         # split the bigger sphere (or the only one that has children)
-        if kb == 0 or (ka > 0 and ra >= rb):
+        if kb == 0 or (ka > 0 and rad_a >= rad_b):
             if top + ka >= stack_a.shape[0]:
                 return 2
-            f = R.node_first_child[na]
+            f = rb.node_first_child[na]
             for j in range(ka):
                 top += 1
                 stack_a[top] = f + j
@@ -168,7 +168,7 @@ def _trees_meet(R, a, b, rot, pos, stack_a, stack_b, ca, cb):
         else:
             if top + kb >= stack_a.shape[0]:
                 return 2
-            f = R.node_first_child[nb_]
+            f = rb.node_first_child[nb_]
             for j in range(kb):
                 top += 1
                 stack_a[top] = na
@@ -177,41 +177,44 @@ def _trees_meet(R, a, b, rot, pos, stack_a, stack_b, ca, cb):
 
 
 @nb.njit(cache=True)
-def check_state(R, O, mask, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
+def check_state(rb, ob, mask, active, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
     """Appends this state's hit rows to ``hits`` from row ``n_hits``; returns the new count.
 
-    ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair; ``pairs[p] = (a, b)`` are
+    ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair (``active[body]`` = 0 when
+    all of the body's obstacle pairs are skipped); ``pairs[p] = (a, b)`` are
     the body pairs checked for self-collision; ``first_only`` stops at the first hit.
     """
-    joint_world_poses(R.parent, R.kind, R.axis, R.placement, R.dof_index, dof, jr, jp)
-    body_world_poses(jr, jp, R.body_joint, R.body_placement, rot, pos)
+    joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
+    body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rot, pos)
     c = np.empty(3)
     c2 = np.empty(3)
     cap = hits.shape[0]
-    nbody = R.body_root.shape[0]
+    nbody = rb.body_root.shape[0]
     for b in range(nbody):
-        root = R.body_root[b]
-        _world(rot, pos, b, R.node_center[root], c)
-        r_root = R.node_radius[root]
+        if active[b] == 0:
+            continue
+        root = rb.body_root[b]
+        _world(rot, pos, b, rb.node_center[root], c)
+        r_root = rb.node_radius[root]
         stamp = stamp0 + b
-        for g in range(O.group_first.shape[0]):
-            dx = c[0] - O.group_center[g, 0]
-            dy = c[1] - O.group_center[g, 1]
-            dz = c[2] - O.group_center[g, 2]
-            rr = r_root + O.group_radius[g]
+        for g in range(ob.group_first.shape[0]):
+            dx = c[0] - ob.group_center[g, 0]
+            dy = c[1] - ob.group_center[g, 1]
+            dz = c[2] - ob.group_center[g, 2]
+            rr = r_root + ob.group_radius[g]
             if dx * dx + dy * dy + dz * dz > rr * rr:
                 continue
-            f = O.group_first[g]
-            for k in range(f, f + O.group_count[g]):
-                o = O.owner[k]
+            f = ob.group_first[g]
+            for k in range(f, f + ob.group_count[g]):
+                o = ob.owner[k]
                 if owner_stamp[o] == stamp or mask[o, b] == 0:
                     continue
-                if not primitive_hit(O.kind, O.dims, O.rot, O.pos, k, c, r_root):
+                if not primitive_hit(ob.kind, ob.dims, ob.rot, ob.pos, k, c, r_root):
                     continue
                 kind = -1
-                if _tree_hits_primitive(R, O, b, rot, pos, k, stacks[0], c2):
+                if _tree_hits_primitive(rb, ob, b, rot, pos, k, stacks[0], c2):
                     kind = HIT_OBSTACLE
-                elif O.has_point[k] != 0 and _in_grid(R, b, rot, pos, O.pos[k]):
+                elif _in_grid(rb, b, rot, pos, ob.point[k]):
                     kind = HIT_INSIDE
                 if kind >= 0:
                     owner_stamp[o] = stamp
@@ -225,14 +228,14 @@ def check_state(R, O, mask, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, s
     for p in range(pairs.shape[0]):
         a, b = pairs[p, 0], pairs[p, 1]
         kind = -1
-        meet = _trees_meet(R, a, b, rot, pos, stacks[0], stacks[1], c, c2)
+        meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
         if meet == 2:
             kind = HIT_SELF
         elif meet == 1:
             # a body inside the other needs overlapping roots; its points then lie in the grid
-            _world(rot, pos, a, R.body_point[a], c)
-            _world(rot, pos, b, R.body_point[b], c2)
-            if _in_grid(R, b, rot, pos, c) or _in_grid(R, a, rot, pos, c2):
+            _world(rot, pos, a, rb.body_point[a], c)
+            _world(rot, pos, b, rb.body_point[b], c2)
+            if _in_grid(rb, b, rot, pos, c) or _in_grid(rb, a, rot, pos, c2):
                 kind = HIT_SELF_INSIDE
         if kind >= 0:
             if n_hits < cap:
@@ -246,27 +249,27 @@ def check_state(R, O, mask, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, s
 
 
 @nb.njit(cache=True)
-def _scratch(R, O):
-    nj = R.parent.shape[0]
-    nbody = R.body_root.shape[0]
+def _scratch(rb, ob):
+    nj = rb.parent.shape[0]
+    nbody = rb.body_root.shape[0]
     return (np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nbody, 3, 3)), np.empty((nbody, 3)),
-            np.empty((2, _STACK), np.int64), np.full(max(O.n_owners, 1), -1, np.int64))
+            np.empty((2, _STACK), np.int64), np.full(max(ob.n_owners, 1), -1, np.int64))
 
 
 @nb.njit(cache=True)
-def check_states(R, O, mask, pairs, dofs, first_only, stop_at_first_state, hits):
+def check_states(rb, ob, mask, active, pairs, dofs, first_only, stop_at_first_state, hits):
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
     at the first state with a hit (later states stay 0 and unchecked)."""
-    jr, jp, rot, pos, stacks, owner_stamp = _scratch(R, O)
+    jr, jp, rot, pos, stacks, owner_stamp = _scratch(rb, ob)
     n = dofs.shape[0]
-    nbody = R.body_root.shape[0]
+    nbody = rb.body_root.shape[0]
     state_hit = np.zeros(n, np.uint8)
     hit_state = np.empty(hits.shape[0], np.int64)
     n_hits = 0
     for s in range(n):
         before = n_hits
-        n_hits = check_state(R, O, mask, pairs, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
+        n_hits = check_state(rb, ob, mask, active, pairs, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
                              hits, n_hits, first_only)
         if n_hits > before:
             state_hit[s] = 1
@@ -318,7 +321,7 @@ def polyline_steps(waypoints, max_step):
 
 
 @nb.njit(cache=True)
-def scan_polyline(R, O, mask, pairs, waypoints, max_step, include_first, start, max_hit_states, first_only,
+def scan_polyline(rb, ob, mask, active, pairs, waypoints, max_step, include_first, start, max_hit_states, first_only,
                   hit_q, hits):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
@@ -329,8 +332,8 @@ def scan_polyline(R, O, mask, pairs, waypoints, max_step, include_first, start, 
     hit_row_state int64[]): ``hit_q[i]`` is the i-th hit state's dof vector and rows
     ``hits[:n_hit_rows]`` belong to hit states ``hit_row_state``.
     """
-    jr, jp, rot, pos, stacks, owner_stamp = _scratch(R, O)
-    nbody = R.body_root.shape[0]
+    jr, jp, rot, pos, stacks, owner_stamp = _scratch(rb, ob)
+    nbody = rb.body_root.shape[0]
     nv = waypoints.shape[1]
     steps = polyline_steps(waypoints, max_step)
     total = (1 if include_first else 0) + steps.sum()
@@ -367,7 +370,7 @@ def scan_polyline(R, O, mask, pairs, waypoints, max_step, include_first, start, 
                 for j in range(nv):
                     q[j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
             before = n_hits
-            n_hits = check_state(R, O, mask, pairs, q, jr, jp, rot, pos, stacks, owner_stamp,
+            n_hits = check_state(rb, ob, mask, active, pairs, q, jr, jp, rot, pos, stacks, owner_stamp,
                                  checked * nbody, hits, n_hits, first_only)
             checked += 1
             position += 1

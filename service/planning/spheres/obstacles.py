@@ -8,8 +8,10 @@ axis-aligned cubes (``voxels``), arbitrary meshes as their triangles (``mesh``).
 
 Primitives and voxels are *solids*: the kernels use the exact distance from a point to the
 solid (0 inside). A mesh obstacle is treated as its surface, the way coal treats a BVH mesh:
-each small triangle becomes a sphere containing it (conservative for surface contact); a
-robot body wholly inside a closed mesh obstacle is not detected (coal does not see it either).
+each small triangle becomes a sphere containing it (conservative for surface contact), with
+one of the triangle's vertices as its reference point (a mesh wholly inside a solid robot body
+is caught by the body's containment grid); a robot body wholly inside a closed mesh obstacle
+is not detected (coal does not see it either).
 """
 
 from __future__ import annotations
@@ -61,8 +63,9 @@ class PackedObstacles(NamedTuple):
     """float64[K, 3]: primitive centre in the base frame."""
     owner: np.ndarray
     """int64[K]: index of the Obstacle this primitive came from."""
-    has_point: np.ndarray
-    """uint8[K]: 1 if ``pos`` lies inside a solid (used to detect an obstacle inside a body)."""
+    point: np.ndarray
+    """float64[K, 3]: a point of the primitive (its centre; a triangle vertex for mesh spheres),
+    looked up in body containment grids to catch an obstacle wholly inside a body."""
     group_first: np.ndarray
     """int64[G]."""
     group_count: np.ndarray
@@ -82,6 +85,8 @@ def _validated(o: Obstacle, where: str) -> np.ndarray:
     elif o.kind in ("voxels", "mesh"):
         if o.points is None or np.asarray(o.points).ndim != 2:
             raise ValueError(f"{where}: {o.kind} needs points")
+        if o.kind == "voxels" and (len(o.dimensions) != 1 or not o.dimensions[0] > 0):
+            raise ValueError(f"{where}: voxels need one positive edge length")
     else:
         raise ValueError(f"{where}: unknown obstacle kind {o.kind!r}")
     return pose
@@ -117,7 +122,7 @@ def _chunks(centres: np.ndarray) -> list[np.ndarray]:
 
 
 def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
-    kind, dims, rot, pos, owner, has_point = [], [], [], [], [], []
+    kind, dims, rot, pos, owner, point = [], [], [], [], [], []
     g_first, g_count, g_center, g_radius = [], [], [], []
     for index, o in enumerate(obstacles):
         pose = _validated(o, f"obstacle {index}")
@@ -128,14 +133,14 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             g_count.append(1)
             g_center.append(t.copy())
             g_radius.append(bound)
-            kind.append(k), dims.append(d), rot.append(R), pos.append(t), owner.append(index), has_point.append(1)
+            kind.append(k), dims.append(d), rot.append(R), pos.append(t), owner.append(index), point.append(t)
             continue
         points = np.asarray(o.points, np.float64).reshape(-1, 3)
         if o.kind == "voxels":
             half = 0.5 * float(o.dimensions[0])
             centres = points @ R.T + t
             radii = np.full(len(centres), half * np.sqrt(3.0))
-            rows = [(BOX, (half, half, half), R, c, 1) for c in centres]
+            rows = [(BOX, (half, half, half), R, c, c) for c in centres]
         else:
             tris = np.asarray(o.triangles, np.int64).reshape(-1, 3)
             if len(tris) and (tris.min() < 0 or tris.max() >= len(points)):
@@ -145,7 +150,7 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             centres = np.array([c for c, _ in spheres]).reshape(-1, 3)
             radii = np.array([r for _, r in spheres])
             # each sphere contains its triangle; solid spheres are fine for surface contact
-            rows = [(SPHERE, (r, 0.0, 0.0), np.eye(3), c, 0) for c, r in zip(centres, radii, strict=True)]
+            rows = [(SPHERE, (r, 0.0, 0.0), np.eye(3), c, tri[0]) for c, r, tri in zip(centres, radii, small, strict=True)]
         for ids in _chunks(centres):
             c, r = enclosing_sphere(centres[ids])
             g_first.append(len(kind))
@@ -153,13 +158,48 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             g_center.append(c)
             g_radius.append(r + float(radii[ids].max()))
             for i in ids:
-                k, d, Ri, ti, hp = rows[i]
-                kind.append(k), dims.append(d), rot.append(Ri), pos.append(ti), owner.append(index), has_point.append(hp)
+                k, d, Ri, ti, pi = rows[i]
+                kind.append(k), dims.append(d), rot.append(Ri), pos.append(ti), owner.append(index), point.append(pi)
     return PackedObstacles(
         np.array(kind, np.int64), np.array(dims, np.float64).reshape(-1, 3),
         np.array(rot, np.float64).reshape(-1, 3, 3), np.array(pos, np.float64).reshape(-1, 3),
-        np.array(owner, np.int64), np.array(has_point, np.uint8),
+        np.array(owner, np.int64), np.array(point, np.float64).reshape(-1, 3),
         np.array(g_first, np.int64), np.array(g_count, np.int64),
         np.array(g_center, np.float64).reshape(-1, 3), np.array(g_radius, np.float64),
         len(obstacles),
     )
+
+
+class UnsupportedObstacle(ValueError):
+    """A world geometry the sphere checker cannot bound (the caller then skips the prefilter)."""
+
+
+def obstacle_from_coal(geometry: object, pose: np.ndarray) -> Obstacle:
+    """The :class:`Obstacle` with exactly the solid (or surface) that coal checks for this
+    geometry at ``pose`` (base <- geometry, 4x4)."""
+    import coal
+
+    if float(getattr(geometry, "getSweptSphereRadius", lambda: 0.0)()) > 0.0:
+        raise UnsupportedObstacle("swept-sphere inflated geometry")
+    if isinstance(geometry, coal.Box):
+        return Obstacle("box", tuple(2.0 * float(h) for h in geometry.halfSide), pose)
+    if isinstance(geometry, coal.Sphere):
+        return Obstacle("sphere", (float(geometry.radius),), pose)
+    if isinstance(geometry, coal.Cylinder):
+        return Obstacle("cylinder", (2.0 * float(geometry.halfLength), float(geometry.radius)), pose)
+    if isinstance(geometry, coal.Cone):
+        return Obstacle("cone", (2.0 * float(geometry.halfLength), float(geometry.radius)), pose)
+    if isinstance(geometry, coal.Capsule):
+        return Obstacle("capsule", (2.0 * float(geometry.halfLength), float(geometry.radius)), pose)
+    if isinstance(geometry, coal.OcTree):
+        boxes = np.asarray(geometry.toBoxes(), np.float64).reshape(-1, 6)
+        occupied = boxes[boxes[:, 4] >= geometry.getOccupancyThres()]
+        # leaves may differ in size (merged octree nodes): the largest edge covers each one
+        edge = float(occupied[:, 3].max()) if len(occupied) else 1e-3
+        return Obstacle("voxels", (edge,), pose, points=occupied[:, :3])
+    if isinstance(geometry, coal.BVHModelBase):
+        vertices = np.array(geometry.vertices(), np.float64).reshape(-1, 3)
+        tris = np.array([[geometry.tri_indices(i)[k] for k in range(3)] for i in range(geometry.num_tris)],
+                        np.int64).reshape(-1, 3)
+        return Obstacle("mesh", (), pose, points=vertices, triangles=tris)
+    raise UnsupportedObstacle(f"{type(geometry).__name__} obstacles")

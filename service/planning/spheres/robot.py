@@ -1,9 +1,10 @@
-"""A robot's sphere trees, packed as flat arrays for the kernels, built once and cached on disk.
+"""Moving bodies (robot links, their hulls, attached objects) with their sphere trees, packed as
+flat arrays for the kernels; trees are built once and cached in memory and on disk.
 
-The trees depend only on the collision geometry (vertices, triangles, primitive sizes) and
-the build parameters, so the cache key is a hash of exactly those: the same meshes under a
-new URDF path hit the cache, an edited mesh misses it. Placements and the joint tree are read
-from the Pinocchio models on every load (cheap).
+A tree depends only on the body's geometry (vertices, triangles, primitive sizes) and the build
+parameters, so its cache key is a hash of exactly those: the same meshes under another URDF
+path hit the cache, an edited mesh misses it. Placements and the joint tree come from the
+Pinocchio models on every load (cheap).
 """
 
 from __future__ import annotations
@@ -11,9 +12,12 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import astuple, dataclass
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -23,11 +27,14 @@ from .tree import BodyTree, TreeParams, build_body_tree
 
 FORMAT_VERSION = 1
 """Bump when the tree construction changes, so stale caches are ignored."""
+DEFAULT_PARAMS = TreeParams()
+_MEMORY: OrderedDict[str, BodyTree] = OrderedDict()
+_MEMORY_SIZE = 512
 
 
 def default_cache_dir() -> Path:
     """``$PLANSIDECAR_CACHE_DIR/spheres``, else ``$XDG_CACHE_HOME/plansidecar/spheres``, else
-    ``~/.cache/plansidecar/spheres``."""
+    ``~/.cache/plansidecar/spheres`` (the same root as the core's self-collision cache)."""
     root = os.environ.get("PLANSIDECAR_CACHE_DIR")
     if root:
         return Path(root) / "spheres"
@@ -35,16 +42,68 @@ def default_cache_dir() -> Path:
     return Path(xdg) / "plansidecar" / "spheres"
 
 
+def _tree_key(surface: Surface, params: TreeParams) -> str:
+    h = hashlib.sha256(f"spheres-v{FORMAT_VERSION}-{astuple(params)}".encode())
+    h.update(np.ascontiguousarray(surface.vertices, np.float64).tobytes())
+    h.update(np.ascontiguousarray(surface.triangles, np.int64).tobytes())
+    h.update(np.float64([surface.deviation_m, float(surface.solid)]).tobytes())
+    return h.hexdigest()[:32]
+
+
+def _read(path: Path) -> BodyTree | None:
+    try:
+        with np.load(path) as d:
+            return BodyTree(d["center"], d["radius"], d["first_child"], d["n_children"], d["level"],
+                            d["grid_origin"], d["grid"], d["surface_point"])
+    except (OSError, ValueError, KeyError):
+        return None  # missing or unreadable: rebuild and overwrite
+
+
+def _write(path: Path, tree: BodyTree) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # write-then-rename: two workers building at once never read a half-written file
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **{k: getattr(tree, k) for k in BodyTree.__slots__})
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only cache only costs the build again next time
+
+
+def tree_for(geometry: coal.CollisionGeometry, params: TreeParams = DEFAULT_PARAMS,
+             cache_dir: Path | str | None = None, use_cache: bool = True) -> BodyTree:
+    """The sphere tree of one coal geometry (memory cache, then disk cache, then build)."""
+    surface = surface_of(geometry)
+    key = _tree_key(surface, params)
+    tree = _MEMORY.get(key)
+    if tree is not None:
+        _MEMORY.move_to_end(key)
+        return tree
+    path = Path(cache_dir or default_cache_dir()) / f"{key}.npz"
+    tree = _read(path) if use_cache else None
+    if tree is None:
+        tree = build_body_tree(surface, params)
+        if use_cache:
+            _write(path, tree)
+    _MEMORY[key] = tree
+    while len(_MEMORY) > _MEMORY_SIZE:
+        _MEMORY.popitem(last=False)
+    return tree
+
+
 @dataclass(frozen=True, slots=True)
 class RobotSpheres:
-    """Everything about the robot the kernels need, as arrays. Body k is geometry object k."""
+    """The kernels' view of the moving bodies. Body k is geometry object ``geometry_index[k]``."""
 
     joints: JointTree
     body_names: tuple[str, ...]
+    geometry_index: np.ndarray
+    """int64[B]: index of each body in the GeometryModel it came from."""
     body_joint: np.ndarray
-    """int64[B]: parent joint of each geometry object."""
+    """int64[B]: parent joint of each body."""
     body_placement: np.ndarray
-    """float64[B, 4, 4]: geometry frame in its joint frame."""
+    """float64[B, 4, 4]: body frame in its joint frame."""
     body_root: np.ndarray
     """int64[B]: global index of each body's root node."""
     node_center: np.ndarray
@@ -66,8 +125,6 @@ class RobotSpheres:
     """uint8[sum of cells]."""
     body_point: np.ndarray
     """float64[B, 3]: a point of each body, body frame."""
-    cache_file: str | None
-    """Where the trees were loaded from or saved to (None if caching was off)."""
 
     @property
     def n_bodies(self) -> int:
@@ -76,17 +133,16 @@ class RobotSpheres:
     def level_counts(self) -> tuple[int, int, int]:
         return tuple(int((self.node_level == k).sum()) for k in range(3))  # type: ignore[return-value]
 
-
-def _cache_key(surfaces: list[Surface], params: TreeParams) -> str:
-    h = hashlib.sha256(f"spheres-v{FORMAT_VERSION}-{astuple(params)}".encode())
-    for s in surfaces:
-        h.update(np.ascontiguousarray(s.vertices, np.float64).tobytes())
-        h.update(np.ascontiguousarray(s.triangles, np.int64).tobytes())
-        h.update(np.float64([s.deviation_m, float(s.solid)]).tobytes())
-    return h.hexdigest()[:32]
+    def body(self, geometry_index: int) -> int:
+        """Body index of a geometry object index (ValueError if it is not a body here)."""
+        hit = np.flatnonzero(self.geometry_index == geometry_index)
+        if not len(hit):
+            raise ValueError(f"geometry object {geometry_index} is not one of the sphere bodies")
+        return int(hit[0])
 
 
-def _pack(trees: list[BodyTree]) -> dict[str, np.ndarray]:
+def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometry_index: Sequence[int],
+                trees: Sequence[BodyTree], params: TreeParams = DEFAULT_PARAMS) -> RobotSpheres:
     roots, offsets, centres, radii, firsts, counts, levels, cells, dims, origins, points = ([] for _ in range(11))
     n_nodes = n_cells = 0
     for t in trees:
@@ -103,61 +159,33 @@ def _pack(trees: list[BodyTree]) -> dict[str, np.ndarray]:
         points.append(t.surface_point)
         n_nodes += len(t.radius)
         n_cells += t.grid.size
-    return {
-        "body_root": np.array(roots, np.int64), "node_center": np.concatenate(centres),
-        "node_radius": np.concatenate(radii), "node_first_child": np.concatenate(firsts).astype(np.int64),
-        "node_n_children": np.concatenate(counts).astype(np.int64), "node_level": np.concatenate(levels).astype(np.int64),
-        "grid_offset": np.array(offsets, np.int64), "grid_cells": np.concatenate(cells).astype(np.uint8),
-        "grid_dims": np.array(dims, np.int64).reshape(-1, 3), "grid_origin": np.array(origins).reshape(-1, 3),
-        "body_point": np.array(points).reshape(-1, 3),
-    }
-
-
-def _save(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # write-then-rename: two workers building at once never read a half-written file
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def load_robot_spheres(
-    model: pin.Model,
-    geometry_model: pin.GeometryModel,
-    params: TreeParams = TreeParams(),
-    cache_dir: Path | str | None = None,
-    use_cache: bool = True,
-) -> RobotSpheres:
-    """Sphere trees for every geometry object of ``geometry_model`` (built, or read from the
-    cache under :func:`default_cache_dir`). Body k is ``geometry_model.geometryObjects[k]``."""
-    objects = list(geometry_model.geometryObjects)
-    surfaces = [surface_of(o.geometry) for o in objects]
-    arrays: dict[str, np.ndarray] | None = None
-    path: Path | None = None
-    if use_cache:
-        path = Path(cache_dir or default_cache_dir()) / f"{_cache_key(surfaces, params)}.npz"
-        if path.exists():
-            try:
-                with np.load(path) as data:
-                    arrays = {k: data[k] for k in data.files}
-            except (OSError, ValueError):
-                arrays = None  # unreadable cache: rebuild and overwrite
-    if arrays is None:
-        arrays = _pack([build_body_tree(s, params) for s in surfaces])
-        if path is not None:
-            _save(path, arrays)
-    cell = np.full(len(objects), params.grid_cell_m)
     return RobotSpheres(
         joints=joint_tree(model),
         body_names=tuple(o.name for o in objects),
+        geometry_index=np.array(geometry_index, np.int64),
         body_joint=np.array([o.parentJoint for o in objects], np.int64),
         body_placement=np.array([o.placement.homogeneous for o in objects]).reshape(-1, 4, 4),
-        grid_cell_m=cell,
-        cache_file=str(path) if path else None,
-        **arrays,
+        body_root=np.array(roots, np.int64),
+        node_center=np.concatenate(centres).reshape(-1, 3),
+        node_radius=np.concatenate(radii),
+        node_first_child=np.concatenate(firsts).astype(np.int64),
+        node_n_children=np.concatenate(counts).astype(np.int64),
+        node_level=np.concatenate(levels).astype(np.int64),
+        grid_origin=np.array(origins, np.float64).reshape(-1, 3),
+        grid_cell_m=np.full(len(trees), params.grid_cell_m),
+        grid_dims=np.array(dims, np.int64).reshape(-1, 3),
+        grid_offset=np.array(offsets, np.int64),
+        grid_cells=np.concatenate(cells).astype(np.uint8),
+        body_point=np.array(points, np.float64).reshape(-1, 3),
     )
+
+
+def load_robot_spheres(model: pin.Model, geometry_model: pin.GeometryModel,
+                       indices: Sequence[int] | None = None, params: TreeParams = DEFAULT_PARAMS,
+                       cache_dir: Path | str | None = None, use_cache: bool = True) -> RobotSpheres:
+    """Sphere trees for the geometry objects ``indices`` (default: all) of ``geometry_model``,
+    built or read from the cache under :func:`default_cache_dir`."""
+    ids = list(range(geometry_model.ngeoms)) if indices is None else list(indices)
+    objects = [geometry_model.geometryObjects[i] for i in ids]
+    trees = [tree_for(o.geometry, params, cache_dir, use_cache) for o in objects]
+    return pack_bodies(model, objects, ids, trees, params)

@@ -15,6 +15,10 @@ _SEGMENTS = 48
 """Tessellation of round primitives (deviation bound r * (1 - cos(2 pi / 48)) = 0.9 % of r)."""
 
 
+class UnsupportedGeometry(ValueError):
+    """A collision geometry kind the sphere trees cannot be built for."""
+
+
 @dataclass(frozen=True, slots=True)
 class Surface:
     vertices: np.ndarray
@@ -122,4 +126,4 @@ def surface_of(geometry: coal.CollisionGeometry) -> Surface:
         r, h = float(geometry.radius), float(geometry.halfLength)
         v, t = _revolved(np.array([(0.0, -h), (r, -h), (0.0, h)]))
         return Surface(v, t, inflate + sagitta * r, True)
-    raise ValueError(f"collision geometry {type(geometry).__name__} is not supported by the sphere checker")
+    raise UnsupportedGeometry(f"collision geometry {type(geometry).__name__} is not supported by the sphere checker")

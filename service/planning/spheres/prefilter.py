@@ -1,0 +1,110 @@
+"""The planning core's ``Prefilter`` (see ``service/planning/checker.py``) on sphere trees.
+
+Built per scene from the core's :class:`~..scene_geometry.World`: every collision pair of
+``world.geometry`` is mirrored, so "certainly free" here implies that coal finds none of those
+pairs in contact. Moving bodies (robot meshes, their hulls, attached objects) get sphere trees;
+world objects become exact solid primitives (voxels, mesh triangle spheres). Robot trees are
+built once per factory (disk-cached); attached objects' trees per scene (memory-cached).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .checker import SphereChecker
+from .kinematics import dof_from_pinocchio_q
+from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
+from .robot import BodyTree, pack_bodies, tree_for
+from .surfaces import UnsupportedGeometry
+from .tree import TreeParams
+
+
+class SpherePrefilter:
+    """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans."""
+
+    def __init__(self, checker: SphereChecker, body_geometry: np.ndarray, obstacle_geometry: np.ndarray) -> None:
+        self.checker = checker
+        self.body_geometry = body_geometry
+        """int64[B]: world.geometry index of each sphere body."""
+        self.obstacle_geometry = obstacle_geometry
+        """int64[K]: world.geometry index of each obstacle."""
+        joints = checker.robot.joints
+        self._convert = bool(joints.continuous.any())
+
+    def dofs(self, q_full: np.ndarray) -> np.ndarray:
+        q = np.asarray(q_full, np.float64)
+        return dof_from_pinocchio_q(self.checker.robot.joints, q) if self._convert else q
+
+    def certainly_free(self, q_full: np.ndarray) -> np.ndarray:
+        """True where no sphere of any checked pair touches (the mesh check can be skipped)."""
+        q = self.dofs(q_full).reshape(-1, self.checker.nv)
+        return ~self.checker.states_maybe_colliding(q, all_pairs=False).maybe_colliding
+
+    def geometry_pairs(self, hits: np.ndarray) -> list[tuple[int, int]]:
+        """world.geometry index pairs of hit rows (kind, a, b) from the checker."""
+        out = []
+        for kind, a, b in np.asarray(hits).reshape(-1, 3):
+            other = self.obstacle_geometry[b] if kind in (0, 2) else self.body_geometry[b]
+            out.append((int(self.body_geometry[a]), int(other)))
+        return out
+
+
+class SpherePrefilterFactory:
+    """``factory(kinematics, world) -> SpherePrefilter | None`` for ``Core(prefilter_factory=...)``.
+
+    None (no prefilter, meshes decide everything) when the world holds a geometry the sphere
+    checker cannot bound, or a joint type it cannot move.
+    """
+
+    def __init__(self, params: TreeParams | None = None, cache_dir: str | None = None) -> None:
+        self.params = params or TreeParams()
+        self.cache_dir = cache_dir
+        self._robot_trees: dict[tuple[int, str], BodyTree] = {}
+        self.last_error: str | None = None
+        """Why the last call returned None."""
+
+    def _tree(self, index: int, obj: pin.GeometryObject, robot: bool) -> BodyTree:
+        if not robot:
+            return tree_for(obj.geometry, self.params, self.cache_dir)
+        key = (index, obj.name)
+        tree = self._robot_trees.get(key)
+        if tree is None:
+            tree = self._robot_trees[key] = tree_for(obj.geometry, self.params, self.cache_dir)
+        return tree
+
+    def __call__(self, kinematics: Any, world: Any) -> SpherePrefilter | None:
+        try:
+            return self.build(kinematics.model, world.geometry, 2 * int(world.robot_bodies))
+        except (UnsupportedObstacle, UnsupportedGeometry, ValueError) as e:
+            self.last_error = str(e)
+            return None
+
+    def build(self, model: pin.Model, geometry: pin.GeometryModel, n_robot: int) -> SpherePrefilter:
+        """``geometry``'s first ``n_robot`` objects belong to the robot (meshes, then hulls)."""
+        objects = geometry.geometryObjects
+        pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
+        moving = set(range(n_robot)) | {i for i in range(geometry.ngeoms) if objects[i].parentJoint != 0}
+        for i, j in pairs:
+            if i not in moving and j not in moving:
+                moving.add(i)  # two fixed world objects: give one a tree, the pair stays checked
+        bodies = sorted(moving | {i for p in pairs for i in p if i in moving})
+        body_of = {g: k for k, g in enumerate(bodies)}
+        obstacle_ids = sorted({i for p in pairs for i in p if i not in moving})
+        obstacle_of = {g: k for k, g in enumerate(obstacle_ids)}
+        trees = [self._tree(g, objects[g], g < n_robot) for g in bodies]
+        robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params)
+        obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
+                                     for g in obstacle_ids]
+        self_pairs, checked = [], set()
+        for i, j in pairs:
+            if i in moving and j in moving:
+                self_pairs.append((body_of[i], body_of[j]))
+            else:
+                b, o = (i, j) if i in moving else (j, i)
+                checked.add((obstacle_of[o], body_of[b]))
+        allowed = [(o, b) for o in range(len(obstacle_ids)) for b in range(len(bodies)) if (o, b) not in checked]
+        checker = SphereChecker(robot, self_pairs, obstacles, allowed)
+        return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64))
