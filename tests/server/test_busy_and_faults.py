@@ -32,8 +32,11 @@ def test_ping_answers_while_a_plan_occupies_every_worker(plansidecar_server) -> 
 
 
 @pytest.fixture
-def one_worker(server_factory):
-    return server_factory("--workers", "1", "--max-queue", "1")
+def one_worker(shared_server):
+    """One worker and one queue slot, shared by the tests below (each leaves it idle)."""
+    server = shared_server("--workers", "1", "--max-queue", "1")
+    wait_until(lambda: (lambda p: p["in_flight"] == 0 and p["workers"]["alive"] == 1)(server.ping()))
+    return server
 
 
 def test_plans_beyond_the_queue_are_refused_overloaded_at_once(one_worker) -> None:
