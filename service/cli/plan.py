@@ -115,14 +115,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _plan(args: argparse.Namespace, data: dict[str, Any]) -> tuple[Any, Any]:
-    from ..planning import RobotSpecError, builtin_robot_names, describe
-    from ..planning.api import RobotSpec
     from ..tools import plan_runs
     from ..tools.plan_runs import PlanRunError
     from ..tools.robot_spec import spec_from_args
 
     explicit_robot = bool(args.robot or args.urdf or args.robot_config)
     if args.host is None and args.port is None:
+        from ..tools.extras import ExtraMissing, require_planning
+
+        try:
+            require_planning("planning in process (or pass --host/--port to use a server)")
+        except ExtraMissing as exc:
+            raise PlanRunError(str(exc)) from None
         spec = spec_from_args(args)
         run_ = plan_runs.in_process(spec, data, args.seed)
         return run_, trajectory_file(run_, data)
@@ -141,13 +145,15 @@ def _plan(args: argparse.Namespace, data: dict[str, Any]) -> tuple[Any, Any]:
     token = args.token or next((os.environ[n] for n in TOKEN_ENV if os.environ.get(n)), None)
     run_, health = plan_runs.remote(endpoint, token, data, args.timeout_ms, expect_robot=args.robot)
     served = health.get("robot")
+    from ..planning import RobotSpec, RobotSpecError, builtin_robot_names, describe
+
     spec = spec_from_args(args) if explicit_robot else (
         RobotSpec(name=served) if served in builtin_robot_names() else None)
     if spec is not None:
         try:
             run_.info, run_.spec = describe(spec), spec
-        except RobotSpecError:
-            pass  # a custom robot only the server can load: the file keeps the rows, without limits
+        except (RobotSpecError, ImportError):
+            pass  # a robot only the server can load, or a client-only install: rows without limits
     run_.group = data.get("planning_group") or health.get("default_group")
     return run_, trajectory_file(run_, data)
 

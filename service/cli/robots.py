@@ -24,8 +24,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..planning.api import RobotSpec
-    from ..planning.robots import RobotSpecError, builtin_robot_names, describe
+    from ..tools.extras import ExtraMissing, require_planning
+
+    try:
+        require_planning("describing robots", ("numpy", "pinocchio"))
+    except ExtraMissing as exc:
+        raise CliError(str(exc)) from None
+    from ..planning import RobotSpec, RobotSpecError, builtin_robot_names, describe
     from ..tools.robot_spec import spec_from_args
 
     one = bool(args.robot or args.urdf or args.robot_config)

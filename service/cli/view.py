@@ -25,6 +25,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..tools.extras import ExtraMissing, require_planning
+
+    try:
+        require_planning("the viewer's forward kinematics", ("numpy", "pinocchio"))
+    except ExtraMissing as exc:
+        raise CliError(str(exc)) from None
     from ..planning.api import RobotSpec
     from ..tools.progress import Progress
     from ..tools.robot_spec import RobotLoadError, load_kinematics, spec_from_json, spec_label
