@@ -12,6 +12,7 @@ import os
 import uuid
 from typing import Any
 
+from . import CliError
 from .serve import TOKEN_ENV
 
 
@@ -74,7 +75,10 @@ def healthy(reply: dict[str, Any]) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     host = args.host or os.environ.get("PLANSIDECAR_HOST") or "127.0.0.1"
-    port = args.port or int(os.environ.get("PLANSIDECAR_PORT") or 5556)
+    try:
+        port = args.port or int(os.environ.get("PLANSIDECAR_PORT") or 5556)
+    except ValueError as exc:
+        raise CliError(f"PLANSIDECAR_PORT: {exc}") from exc
     token = args.token or next((os.environ[n] for n in TOKEN_ENV if os.environ.get(n)), None)
     reply = ping(host, port, token, args.timeout_ms)
     if reply is None:

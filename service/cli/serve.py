@@ -17,9 +17,12 @@ import argparse
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from . import CliError
+
+if TYPE_CHECKING:
+    from ..server import ServerConfig
 
 T = TypeVar("T")
 
@@ -104,7 +107,7 @@ def _token(args: argparse.Namespace) -> str | None:
     return None
 
 
-def config_from_args(args: argparse.Namespace) -> Any:
+def config_from_args(args: argparse.Namespace) -> ServerConfig:
     """The ServerConfig the options and environment describe."""
     from plansidecar.protocol.limits import MAX_MESSAGE_BYTES
 

@@ -73,3 +73,9 @@ def test_idle_server_stops_on_sigterm_with_exit_0(server_factory) -> None:
     assert server.process.wait(30) == 0
     assert not Path(f"/proc/{worker_pids[0]}").exists() or "zombie" in Path(
         f"/proc/{worker_pids[0]}/status").read_text()
+
+
+def test_environment_variables_configure_the_server(server_factory) -> None:
+    server = server_factory(env={"PLANSIDECAR_WORKERS": "1", "PLANSIDECAR_LOG_LEVEL": "warning"})
+    assert server.ping()["workers"] == {"alive": 1, "total": 1}
+    assert "plansidecar.request" not in server.output()[1]  # request lines are INFO
