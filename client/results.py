@@ -107,15 +107,9 @@ def _timings(value: Any) -> dict[str, float]:
 
 
 def _planning_time_s(reply: Mapping[str, Any]) -> float | None:
-    # Servers have spelled this both ways (MoveIt's planning_time, ours with the unit).
+    # Ours sends planning_time_s; MoveIt-style sidecars send planning_time (also seconds).
     for key in ("planning_time_s", "planning_time"):
         value = reply.get(key)
         if _is_number(value) and math.isfinite(value):
             return float(value)
-    timings = reply.get("timings")
-    if isinstance(timings, dict):
-        for key in ("planning_s", "plan_s", "planning"):
-            value = timings.get(key)
-            if _is_number(value) and math.isfinite(value):
-                return float(value)
     return None
