@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import struct
 import subprocess
 import sys
@@ -116,3 +117,18 @@ def test_view_of_an_unknown_robot_lists_the_built_ins(traj_json: Path, tmp_path:
     assert main(["view", str(traj_json), "--robot", "pandaa", "-o", str(tmp_path / "v.html")]) == 2
     err = capsys.readouterr().err
     assert "unknown robot 'pandaa'" in err and "panda" in err
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="needs a headless chromium (apt install chromium)")
+def test_view_page_plays_in_a_headless_browser(traj_json: Path, tmp_path: Path) -> None:
+    out = tmp_path / "view.html"
+    assert main(["view", str(traj_json), "-o", str(out)]) == 0
+    # --dump-dom prints the page after its script ran for 1.5 s of virtual time.
+    proc = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu",
+                           f"--user-data-dir={tmp_path / 'chrome'}", "--virtual-time-budget=1500", "--dump-dom",
+                           out.as_uri()], capture_output=True, text=True, timeout=90)
+    clock = re.search(r'<span id="clock">t = ([0-9.]+) / 2\.00 s +\(frame (\d+)/121\)</span>', proc.stdout)
+    assert clock, "the script did not run: " + proc.stdout[-500:] + proc.stderr[-500:]
