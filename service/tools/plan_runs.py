@@ -38,7 +38,7 @@ class PlanRun:
 
 def in_process(spec: RobotSpec, data: dict[str, Any], seed: int) -> PlanRun:
     """Load the robot, apply the world to a fresh scene, and plan once (what one worker does)."""
-    from plansidecar.protocol import ProtocolError, parse_plan, plan_failure
+    from plansidecar.protocol import PlanStatus, ProtocolError, parse_plan, plan_failure
 
     from ..planning import RobotSpecError, load_core
     from ..planning.api import PlanJob
@@ -53,7 +53,7 @@ def in_process(spec: RobotSpec, data: dict[str, Any], seed: int) -> PlanRun:
     request = parse_plan(data)
     if info.group(request.planning_group) is None:
         names = ", ".join(g.name for g in info.groups)
-        reply = plan_failure("unknown_planning_group", f"{request.planning_group!r}; this robot has {names}")
+        reply = plan_failure(PlanStatus.UNKNOWN_PLANNING_GROUP, f"{request.planning_group!r}; this robot has {names}")
         return PlanRun(reply, info, spec, "in process")
     scenes = SceneStore((*info.link_names, info.base_link))
     try:
@@ -64,7 +64,11 @@ def in_process(spec: RobotSpec, data: dict[str, Any], seed: int) -> PlanRun:
     budget_s = request.allowed_planning_time or DEFAULT_PLANNING_TIME_S
     job = PlanJob(request, scene, tuple(info.home), seed, budget_s)
     with Progress(f"planning (budget {budget_s:g} s)"):
-        outcome = core.plan(job)
+        try:
+            outcome = core.plan(job)
+        except Exception as exc:  # noqa: BLE001 - the server answers internal_error here; so do we, in one line
+            raise PlanRunError(f"internal_error in the planning core ({type(exc).__name__}: {exc}); "
+                               "please report it with the command line") from None
     return PlanRun(dict(outcome.reply), info, spec, "in process")
 
 

@@ -194,3 +194,9 @@ def test_a_world_with_a_bad_object_names_the_object(tmp_path: Path, capsys: pyte
     world.write_text("collision_objects:\n  - id: table\n    primitives: [{type: box, dimensions: [1, 1]}]\n")
     assert main(["plan", "--target-joints", GOAL, "--world", str(world)]) == 2
     assert "collision object 'table'.primitives[0].dimensions: expected 3 numbers, got 2" in capsys.readouterr().err
+
+
+def test_an_unknown_group_fails_with_the_groups_the_robot_has() -> None:
+    proc = run_cli("plan", "--group", "left_arm", "--target-joints", GOAL)
+    assert proc.returncode == 1
+    assert proc.stdout.startswith("status     unknown_planning_group:'left_arm'; this robot has arm, hand")
