@@ -14,6 +14,7 @@ from typing import Any
 from . import fields as f
 from .errors import ProtocolError
 from .limits import MAX_PLANNING_TIME_S, MAX_STR_LEN
+from .motion import parse_motion_fields
 from .status import ErrorCode, PlanStatus, with_detail
 from .world import WorldUpdate, parse_world_update
 
@@ -91,7 +92,7 @@ class PlanRequest:
     max_acceleration_scaling_factor: float = 1.0
     sample_dt: float | None = None  # seconds between rows; None: the server's default
     extra: Mapping[str, Any] = field(default_factory=dict)
-    """Fields later capabilities read (Cartesian paths, constraints), kept as sent."""
+    """Cartesian-path and path-constraint keys, validated by :mod:`.motion` (canonical form, keys sent)."""
 
 
 def _scaling(data: Mapping[str, Any], key: str) -> float:
@@ -135,7 +136,7 @@ def parse_plan(data: Mapping[str, Any]) -> PlanRequest:
         max_velocity_scaling_factor=_scaling(data, "max_velocity_scaling_factor"),
         max_acceleration_scaling_factor=_scaling(data, "max_acceleration_scaling_factor"),
         sample_dt=f.optional_number(data, "sample_dt", None, low=0.001, high=1.0),
-        extra={k: data[k] for k in _EXTRA_KEYS if k in data},
+        extra=parse_motion_fields(data),
     )
 
 
