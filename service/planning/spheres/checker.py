@@ -14,6 +14,7 @@ import numpy as np
 
 from . import kernels as k
 from .obstacles import Obstacle, pack_obstacles
+from .pair_tables import PairTable, pack_tables
 from .robot import RobotSpheres
 
 HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = k.HIT_OBSTACLE, k.HIT_SELF, k.HIT_INSIDE, k.HIT_SELF_INSIDE
@@ -64,7 +65,9 @@ class SphereChecker:
     ``self_pairs``: body index pairs (geometry-object indices of the GeometryModel the robot
     spheres were built from) to check for self-collision — the enabled pairs after the SRDF.
     ``obstacles``: world shapes in the base frame. ``allowed``: (obstacle index, body index)
-    pairs never reported (MoveIt allowed collisions, attachment touch links).
+    pairs never reported (MoveIt allowed collisions, attachment touch links). ``pair_tables``
+    (:func:`.pair_tables.build_pair_tables`, by geometry index) prove some self pairs apart
+    before their spheres are tried.
     States are dof vectors (:mod:`.kinematics`): radians / metres, Pinocchio velocity order.
     """
 
@@ -74,6 +77,7 @@ class SphereChecker:
         self_pairs: Sequence[tuple[int, int]] | np.ndarray,
         obstacles: Sequence[Obstacle],
         allowed: Sequence[tuple[int, int]] = (),
+        pair_tables: Sequence[PairTable] = (),
         max_hits: int = 256,
     ) -> None:
         self.robot = robot
@@ -88,6 +92,7 @@ class SphereChecker:
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= robot.n_bodies):
             raise ValueError(f"self pair body index out of range 0..{robot.n_bodies - 1}")
         self._pairs = np.ascontiguousarray(pairs)
+        self._tables = pack_tables(pair_tables, self._pairs, robot.geometry_index)
         self._o = pack_obstacles(obstacles)
         self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
         for o, b in allowed:
@@ -116,7 +121,7 @@ class SphereChecker:
         state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
         False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
         dofs = self._dofs(states).reshape(-1, self.nv)
-        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._active, self._pairs, dofs,
+        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._active, self._pairs, self._tables, dofs,
                                              not all_pairs, stop_at_first, self._hits)
         return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
 
@@ -138,7 +143,7 @@ class SphereChecker:
         w = self._dofs(waypoints).reshape(-1, self.nv)
         hit_q = np.empty((max_hit_states, self.nv))
         nxt, n_states, n_rows, total, positions, row_state = k.scan_polyline(
-            self._r, self._o, self._mask, self._active, self._pairs, w, float(max_step_rad), include_first, start,
+            self._r, self._o, self._mask, self._active, self._pairs, self._tables, w, float(max_step_rad), include_first, start,
             max_hit_states, False, hit_q, self._hits)
         return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
                           self._hits[:n_rows].copy(), row_state[:n_rows].copy())

@@ -177,7 +177,22 @@ def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
 
 
 @nb.njit(cache=True)
-def check_state(rb, ob, mask, active, pairs, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
+def _table_proves_apart(tb, p, dof):
+    """Whether pair p's distance table entry at the nearest grid node is positive."""
+    idx = 0
+    for k in range(2):
+        d = tb.dof[p, k]
+        i = 0
+        if d >= 0:
+            i = int(np.floor((dof[d] - tb.lower[p, k]) / tb.step[p] + 0.5))
+            if i < 0 or i >= tb.size[p, k]:
+                return False  # outside the tabulated range (beyond the joint limits)
+        idx = idx * tb.size[p, k] + i
+    return tb.values[tb.offset[p] + idx] > 0.0
+
+
+@nb.njit(cache=True)
+def check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
     """Appends this state's hit rows to ``hits`` from row ``n_hits``; returns the new count.
 
     ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair (``active[body]`` = 0 when
@@ -227,6 +242,8 @@ def check_state(rb, ob, mask, active, pairs, dof, jr, jp, rot, pos, stacks, owne
                         return n_hits
     for p in range(pairs.shape[0]):
         a, b = pairs[p, 0], pairs[p, 1]
+        if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
+            continue
         kind = -1
         meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
         if meet == 2:
@@ -257,7 +274,7 @@ def _scratch(rb, ob):
 
 
 @nb.njit(cache=True)
-def check_states(rb, ob, mask, active, pairs, dofs, first_only, stop_at_first_state, hits):
+def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits):
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
     at the first state with a hit (later states stay 0 and unchecked)."""
@@ -269,7 +286,7 @@ def check_states(rb, ob, mask, active, pairs, dofs, first_only, stop_at_first_st
     n_hits = 0
     for s in range(n):
         before = n_hits
-        n_hits = check_state(rb, ob, mask, active, pairs, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
+        n_hits = check_state(rb, ob, mask, active, pairs, tb, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
                              hits, n_hits, first_only)
         if n_hits > before:
             state_hit[s] = 1
@@ -321,7 +338,7 @@ def polyline_steps(waypoints, max_step):
 
 
 @nb.njit(cache=True)
-def scan_polyline(rb, ob, mask, active, pairs, waypoints, max_step, include_first, start, max_hit_states, first_only,
+def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
                   hit_q, hits):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
@@ -370,7 +387,7 @@ def scan_polyline(rb, ob, mask, active, pairs, waypoints, max_step, include_firs
                 for j in range(nv):
                     q[j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
             before = n_hits
-            n_hits = check_state(rb, ob, mask, active, pairs, q, jr, jp, rot, pos, stacks, owner_stamp,
+            n_hits = check_state(rb, ob, mask, active, pairs, tb, q, jr, jp, rot, pos, stacks, owner_stamp,
                                  checked * nbody, hits, n_hits, first_only)
             checked += 1
             position += 1

@@ -17,6 +17,7 @@ import pinocchio as pin
 from .checker import SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
+from .pair_tables import PairTable, build_pair_tables
 from .robot import BodyTree, pack_bodies, tree_for
 from .surfaces import UnsupportedGeometry
 from .tree import TreeParams
@@ -59,10 +60,14 @@ class SpherePrefilterFactory:
     checker cannot bound, or a joint type it cannot move.
     """
 
-    def __init__(self, params: TreeParams | None = None, cache_dir: str | None = None) -> None:
+    def __init__(self, params: TreeParams | None = None, cache_dir: str | None = None,
+                 table_step_rad: float | None = 0.02) -> None:
         self.params = params or TreeParams()
         self.cache_dir = cache_dir
+        self.table_step_rad = table_step_rad
+        """Grid step of the self-pair distance tables (None: no tables, spheres only)."""
         self._robot_trees: dict[tuple[int, str], BodyTree] = {}
+        self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
         self.last_error: str | None = None
         """Why the last call returned None."""
 
@@ -77,13 +82,29 @@ class SpherePrefilterFactory:
 
     def __call__(self, kinematics: Any, world: Any) -> SpherePrefilter | None:
         try:
-            return self.build(kinematics.model, world.geometry, 2 * int(world.robot_bodies))
+            return self.build(kinematics.model, world.geometry, int(world.robot_bodies))
         except (UnsupportedObstacle, UnsupportedGeometry, ValueError) as e:
             self.last_error = str(e)
             return None
 
-    def build(self, model: pin.Model, geometry: pin.GeometryModel, n_robot: int) -> SpherePrefilter:
-        """``geometry``'s first ``n_robot`` objects belong to the robot (meshes, then hulls)."""
+    def _pair_tables(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int,
+                     pairs: list[tuple[int, int]]) -> list[PairTable]:
+        mesh_pairs = tuple(sorted(p for p in pairs if p[0] < n_meshes and p[1] < n_meshes))
+        if self.table_step_rad is None or not mesh_pairs:
+            return []
+        tables = self._tables.get(mesh_pairs)
+        if tables is None:
+            robot_only = pin.GeometryModel()
+            for k in range(n_meshes):
+                robot_only.addGeometryObject(geometry.geometryObjects[k].copy())
+            tables = self._tables[mesh_pairs] = build_pair_tables(
+                model, robot_only, mesh_pairs, self.table_step_rad, self.cache_dir)
+        return tables
+
+    def build(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int) -> SpherePrefilter:
+        """``geometry`` as the core's World lays it out: ``n_meshes`` robot meshes, their
+        ``n_meshes`` hulls, then world objects and attached objects (any order)."""
+        n_robot = 2 * n_meshes
         objects = geometry.geometryObjects
         pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
         moving = set(range(n_robot)) | {i for i in range(geometry.ngeoms) if objects[i].parentJoint != 0}
@@ -106,5 +127,6 @@ class SpherePrefilterFactory:
                 b, o = (i, j) if i in moving else (j, i)
                 checked.add((obstacle_of[o], body_of[b]))
         allowed = [(o, b) for o in range(len(obstacle_ids)) for b in range(len(bodies)) if (o, b) not in checked]
-        checker = SphereChecker(robot, self_pairs, obstacles, allowed)
+        tables = self._pair_tables(model, geometry, n_meshes, pairs)
+        checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
         return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64))

@@ -1,0 +1,65 @@
+"""The core's Prefilter built from its real World: "certainly free" never hides a contact
+that the core's own exact check (pinocchio + coal on world.geometry's pairs) finds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from sphere_reference import MBM_PANDA, mbm_scene
+
+from plansidecar.protocol.world import parse_world_update
+from plansidecar.service.planning.api import RobotSpec
+from plansidecar.service.planning.model import load_kinematics
+from plansidecar.service.planning.robot_geometry import load_robot_geometry
+from plansidecar.service.planning.robots import resolve
+from plansidecar.service.planning.scene_geometry import build_world
+from plansidecar.service.planning.spheres import SpherePrefilterFactory
+from plansidecar.service.scenes import SceneSnapshot, apply_update
+
+
+@pytest.fixture(scope="module")
+def core_robot(sphere_cache):
+    spec = RobotSpec(name=None, urdf=str(MBM_PANDA / "panda.urdf"), srdf=str(MBM_PANDA / "panda.srdf"),
+                     package_dirs=(str(MBM_PANDA),))
+    kin = load_kinematics(resolve(spec))
+    return kin, load_robot_geometry(kin)
+
+
+def world_for(kin, robot, world_json: dict):
+    update = parse_world_update({**world_json, "is_diff": False})
+    scene = apply_update(SceneSnapshot("default", 0), update, [f.name for f in kin.model.frames])
+    return build_world(kin, robot, scene, pin.neutral(kin.model))
+
+
+@pytest.mark.parametrize("scenario", ["box", "table_pick"])
+def test_certainly_free_states_are_free_for_the_core_exact_check(core_robot, sphere_cache, scenario) -> None:
+    kin, robot = core_robot
+    _, problems = mbm_scene(scenario)
+    world = world_for(kin, robot, problems[0]["world"])
+    prefilter = SpherePrefilterFactory(cache_dir=str(sphere_cache))(kin, world)
+    assert prefilter is not None
+    model, data, gdata = kin.model, kin.model.createData(), pin.GeometryData(world.geometry)
+    rng = np.random.default_rng(2)
+    states = rng.uniform(model.lowerPositionLimit, model.upperPositionLimit, (800, model.nq))
+    free = prefilter.certainly_free(states)
+    exact = np.array([pin.computeCollisions(model, data, world.geometry, gdata, q, True) for q in states])
+    false_positives = np.mean(~free[~exact]) if (~exact).any() else 0.0
+    print(f"\n{scenario}: {exact.sum()} of {len(states)} collide exactly; prefilter proves "
+          f"{free.sum()} free; false-positive share of free states {false_positives:.1%}")
+    assert exact.sum() > 50
+    assert not (free & exact).any()
+
+
+def test_a_world_with_an_unsupported_shape_gets_no_prefilter(core_robot, sphere_cache) -> None:
+    kin, robot = core_robot
+    _, problems = mbm_scene("box")
+    world = world_for(kin, robot, problems[0]["world"])
+    import coal
+
+    world.geometry.addGeometryObject(pin.GeometryObject("plane", 0, 0, pin.SE3.Identity(), coal.Halfspace(0, 0, 1, 0)))
+    k = world.geometry.ngeoms - 1
+    world.geometry.addCollisionPair(pin.CollisionPair(world.robot_bodies, k))
+    factory = SpherePrefilterFactory(cache_dir=str(sphere_cache))
+    assert factory(kin, world) is None
+    assert "Halfspace" in (factory.last_error or "")
