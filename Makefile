@@ -27,7 +27,7 @@ bench-quick: $(PY)
 
 lint: $(PY)
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q tests/test_deploy.py
+	$(PY) -m pytest -q tests/deploy
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -16,7 +16,7 @@ from plansidecar.protocol.limits import MAX_NESTING
 
 # protocol/ keeps the Cartesian-path keys it passes through in a private tuple; reading it here
 # keeps the two lists from drifting apart.
-from plansidecar.protocol.messages import _EXTRA_KEYS as CARTESIAN_KEYS
+from plansidecar.protocol.messages import EXTRA_PLAN_KEYS as CARTESIAN_KEYS
 
 from .errors import InvalidRequestError
 

@@ -140,7 +140,7 @@ def parse_plan(data: Mapping[str, Any]) -> PlanRequest:
     )
 
 
-_EXTRA_KEYS = ("path_type", "waypoints", "max_step", "jump_threshold", "allow_partial", "target_offset",
+EXTRA_PLAN_KEYS = ("path_type", "waypoints", "max_step", "jump_threshold", "allow_partial", "target_offset",
                "offset_frame", "path_constraints")
 
 
