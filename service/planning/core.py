@@ -22,12 +22,14 @@ import numpy as np
 
 from plansidecar.protocol import PlanRequest, PlanStatus, plan_failure
 from plansidecar.protocol.limits import MAX_PLANNING_TIME_S, MAX_TRAJECTORY_ROWS
+from plansidecar.protocol.motion import MotionFields
 
 from .api import PlanJob, PlanOutcome, RobotInfo, RobotSpec
 from .checker import Checker, Prefilter
 from .gate import gate
 from .ik import IkSolver, pose_error, pose_to_se3
 from .model import Group, Kinematics, body_frame_id, load_kinematics
+from .paths import plan_shaped, shaped
 from .planner import OmplProblem, available_planners
 from .robot_geometry import RobotGeometry, load_robot_geometry
 from .scene_geometry import World, build_world, uses_link_frames
@@ -122,6 +124,9 @@ class Core:
         if not checker.state_valid(start):
             raise PlanFailed(PlanStatus.START_STATE_IN_COLLISION, _names(checker.first_collision(start)))
         rng = np.random.default_rng(job.seed)
+        if shaped(MotionFields.from_extra(req.extra)):  # Cartesian, constrained or relative goals
+            timer.add("setup_s", time.perf_counter() - t)
+            return plan_shaped(self, job, req, group, checker, q_start_full, rng, deadline, timer)
         pose_target = None
         pose_frame = group.tip_frame
         goals: list[np.ndarray]
