@@ -192,7 +192,8 @@ def _table_proves_apart(tb, p, dof):
 
 
 @nb.njit(cache=True)
-def check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, owner_stamp, stamp0, hits, n_hits, first_only):
+def check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, stamp0, hits,
+                n_hits, first_only):
     """Appends this state's hit rows to ``hits`` from row ``n_hits``; returns the new count.
 
     ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair (``active[body]`` = 0 when
@@ -201,8 +202,8 @@ def check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, 
     """
     joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
     body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rot, pos)
-    c = np.empty(3)
-    c2 = np.empty(3)
+    c = stacks_c[0]
+    c2 = stacks_c[1]
     cap = hits.shape[0]
     nbody = rb.body_root.shape[0]
     for b in range(nbody):
@@ -270,7 +271,7 @@ def _scratch(rb, ob):
     nj = rb.parent.shape[0]
     nbody = rb.body_root.shape[0]
     return (np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nbody, 3, 3)), np.empty((nbody, 3)),
-            np.empty((2, _STACK), np.int64), np.full(max(ob.n_owners, 1), -1, np.int64))
+            np.empty((2, _STACK), np.int64), np.empty((2, 3)), np.full(max(ob.n_owners, 1), -1, np.int64))
 
 
 @nb.njit(cache=True)
@@ -278,7 +279,7 @@ def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_firs
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
     at the first state with a hit (later states stay 0 and unchecked)."""
-    jr, jp, rot, pos, stacks, owner_stamp = _scratch(rb, ob)
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
     n = dofs.shape[0]
     nbody = rb.body_root.shape[0]
     state_hit = np.zeros(n, np.uint8)
@@ -286,7 +287,7 @@ def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_firs
     n_hits = 0
     for s in range(n):
         before = n_hits
-        n_hits = check_state(rb, ob, mask, active, pairs, tb, dofs[s], jr, jp, rot, pos, stacks, owner_stamp, s * nbody,
+        n_hits = check_state(rb, ob, mask, active, pairs, tb, dofs[s], jr, jp, rot, pos, stacks, stacks_c, owner_stamp, s * nbody,
                              hits, n_hits, first_only)
         if n_hits > before:
             state_hit[s] = 1
@@ -349,7 +350,7 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
     hit_row_state int64[]): ``hit_q[i]`` is the i-th hit state's dof vector and rows
     ``hits[:n_hit_rows]`` belong to hit states ``hit_row_state``.
     """
-    jr, jp, rot, pos, stacks, owner_stamp = _scratch(rb, ob)
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
     nbody = rb.body_root.shape[0]
     nv = waypoints.shape[1]
     steps = polyline_steps(waypoints, max_step)
@@ -387,7 +388,7 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
                 for j in range(nv):
                     q[j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
             before = n_hits
-            n_hits = check_state(rb, ob, mask, active, pairs, tb, q, jr, jp, rot, pos, stacks, owner_stamp,
+            n_hits = check_state(rb, ob, mask, active, pairs, tb, q, jr, jp, rot, pos, stacks, stacks_c, owner_stamp,
                                  checked * nbody, hits, n_hits, first_only)
             checked += 1
             position += 1

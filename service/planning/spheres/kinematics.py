@@ -99,21 +99,25 @@ def dof_from_pinocchio_q(tree: JointTree, q: np.ndarray) -> np.ndarray:
 @nb.njit(cache=True, fastmath=False)
 def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, out_pos):
     """World rotation [J,3,3] and position [J,3] of every joint frame for one dof vector."""
-    out_rot[0] = np.eye(3)
-    out_pos[0] = 0.0
+    for a in range(3):
+        out_pos[0, a] = 0.0
+        for b in range(3):
+            out_rot[0, a, b] = 1.0 if a == b else 0.0
     for i in range(1, parent.shape[0]):
         p = parent[i]
-        # parent pose * joint placement
-        r = np.empty((3, 3))
-        t = np.empty(3)
-        for a in range(3):
-            t[a] = out_pos[p, a]
-            for b in range(3):
-                t[a] += out_rot[p, a, b] * placement[i, b, 3]
-                s = 0.0
-                for c in range(3):
-                    s += out_rot[p, a, c] * placement[i, c, b]
-                r[a, b] = s
+        # parent pose * joint placement, kept in scalars (no per-joint allocation)
+        r00 = out_rot[p, 0, 0] * placement[i, 0, 0] + out_rot[p, 0, 1] * placement[i, 1, 0] + out_rot[p, 0, 2] * placement[i, 2, 0]
+        r01 = out_rot[p, 0, 0] * placement[i, 0, 1] + out_rot[p, 0, 1] * placement[i, 1, 1] + out_rot[p, 0, 2] * placement[i, 2, 1]
+        r02 = out_rot[p, 0, 0] * placement[i, 0, 2] + out_rot[p, 0, 1] * placement[i, 1, 2] + out_rot[p, 0, 2] * placement[i, 2, 2]
+        r10 = out_rot[p, 1, 0] * placement[i, 0, 0] + out_rot[p, 1, 1] * placement[i, 1, 0] + out_rot[p, 1, 2] * placement[i, 2, 0]
+        r11 = out_rot[p, 1, 0] * placement[i, 0, 1] + out_rot[p, 1, 1] * placement[i, 1, 1] + out_rot[p, 1, 2] * placement[i, 2, 1]
+        r12 = out_rot[p, 1, 0] * placement[i, 0, 2] + out_rot[p, 1, 1] * placement[i, 1, 2] + out_rot[p, 1, 2] * placement[i, 2, 2]
+        r20 = out_rot[p, 2, 0] * placement[i, 0, 0] + out_rot[p, 2, 1] * placement[i, 1, 0] + out_rot[p, 2, 2] * placement[i, 2, 0]
+        r21 = out_rot[p, 2, 0] * placement[i, 0, 1] + out_rot[p, 2, 1] * placement[i, 1, 1] + out_rot[p, 2, 2] * placement[i, 2, 1]
+        r22 = out_rot[p, 2, 0] * placement[i, 0, 2] + out_rot[p, 2, 1] * placement[i, 1, 2] + out_rot[p, 2, 2] * placement[i, 2, 2]
+        t0 = out_pos[p, 0] + out_rot[p, 0, 0] * placement[i, 0, 3] + out_rot[p, 0, 1] * placement[i, 1, 3] + out_rot[p, 0, 2] * placement[i, 2, 3]
+        t1 = out_pos[p, 1] + out_rot[p, 1, 0] * placement[i, 0, 3] + out_rot[p, 1, 1] * placement[i, 1, 3] + out_rot[p, 1, 2] * placement[i, 2, 3]
+        t2 = out_pos[p, 2] + out_rot[p, 2, 0] * placement[i, 0, 3] + out_rot[p, 2, 1] * placement[i, 1, 3] + out_rot[p, 2, 2] * placement[i, 2, 3]
         x = dof[dof_index[i]]
         ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
         if kind[i] == JOINT_REVOLUTE:
@@ -130,18 +134,23 @@ def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, ou
             m20 = uz * ux * v - uy * s
             m21 = uz * uy * v + ux * s
             m22 = c + uz * uz * v
-            for a in range(3):
-                r0, r1, r2 = r[a, 0], r[a, 1], r[a, 2]
-                out_rot[i, a, 0] = r0 * m00 + r1 * m10 + r2 * m20
-                out_rot[i, a, 1] = r0 * m01 + r1 * m11 + r2 * m21
-                out_rot[i, a, 2] = r0 * m02 + r1 * m12 + r2 * m22
-                out_pos[i, a] = t[a]
+            out_rot[i, 0, 0] = r00 * m00 + r01 * m10 + r02 * m20
+            out_rot[i, 0, 1] = r00 * m01 + r01 * m11 + r02 * m21
+            out_rot[i, 0, 2] = r00 * m02 + r01 * m12 + r02 * m22
+            out_rot[i, 1, 0] = r10 * m00 + r11 * m10 + r12 * m20
+            out_rot[i, 1, 1] = r10 * m01 + r11 * m11 + r12 * m21
+            out_rot[i, 1, 2] = r10 * m02 + r11 * m12 + r12 * m22
+            out_rot[i, 2, 0] = r20 * m00 + r21 * m10 + r22 * m20
+            out_rot[i, 2, 1] = r20 * m01 + r21 * m11 + r22 * m21
+            out_rot[i, 2, 2] = r20 * m02 + r21 * m12 + r22 * m22
+            out_pos[i, 0], out_pos[i, 1], out_pos[i, 2] = t0, t1, t2
         else:
-            for a in range(3):
-                out_rot[i, a, 0] = r[a, 0]
-                out_rot[i, a, 1] = r[a, 1]
-                out_rot[i, a, 2] = r[a, 2]
-                out_pos[i, a] = t[a] + x * (r[a, 0] * ux + r[a, 1] * uy + r[a, 2] * uz)
+            out_rot[i, 0, 0], out_rot[i, 0, 1], out_rot[i, 0, 2] = r00, r01, r02
+            out_rot[i, 1, 0], out_rot[i, 1, 1], out_rot[i, 1, 2] = r10, r11, r12
+            out_rot[i, 2, 0], out_rot[i, 2, 1], out_rot[i, 2, 2] = r20, r21, r22
+            out_pos[i, 0] = t0 + x * (r00 * ux + r01 * uy + r02 * uz)
+            out_pos[i, 1] = t1 + x * (r10 * ux + r11 * uy + r12 * uz)
+            out_pos[i, 2] = t2 + x * (r20 * ux + r21 * uy + r22 * uz)
 
 
 @nb.njit(cache=True)
