@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
                     p = by_id[raw["id"]]
                     record = judge.record(p, "mplib", raw["success"], raw["status"],
                                           1000 * raw["planning_time_s"], raw["times"], raw["positions"],
-                                          raw["joint_names"])
+                                          raw["joint_names"], keep_failed_trajectory=False)
                     progress_records.append(record)
                     bar.step(bool(record["safe"]))
 
@@ -166,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or RESULTS_DIR / f"{datetime.now():%Y-%m-%d}-{results['machine']['hostname']}" \
                                     f"{'-quick' if args.quick else ''}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=1, default=str))
+    out.write_text(json.dumps(results, separators=(",", ":"), default=str))
     log(f"results: {out}")
     if not args.no_md and (args.write_md or not args.quick):
         report.write(RESULTS_MD, results, out)

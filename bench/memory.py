@@ -37,6 +37,7 @@ async def _run(server: ServerProcess, problems: Sequence[Problem], plans: int, s
     progress.close()
     baseline, final = samples[0], samples[-1]
     worker_pids = sorted({k for sample in samples for k in sample if k.isdigit()})
+    replaced = len(worker_pids) - sum(1 for k in samples[0] if k.isdigit())
     return {
         "plans": plans,
         "warmup_plans": warmup,
@@ -45,12 +46,16 @@ async def _run(server: ServerProcess, problems: Sequence[Problem], plans: int, s
         "final_rss_kib": final["total"],
         "peak_rss_kib": max(s["total"] for s in samples),
         "growth_percent": 100.0 * (final["total"] - baseline["total"]) / baseline["total"],
+        "server_baseline_rss_kib": baseline["server"],
+        "server_final_rss_kib": final["server"],
+        "server_growth_percent": 100.0 * (final["server"] - baseline["server"]) / baseline["server"],
+        "child_processes_replaced": replaced,
         "samples": samples,
         "process_pids_seen": worker_pids,
         "ping_after": ping_after,
-        "note": "" if len(worker_pids) <= len(samples[0]) - 3 else
-                f"child processes changed during the run ({len(worker_pids)} pids seen): a worker was replaced, "
-                "so the growth figure mixes a fresh worker with old ones",
+        "note": "" if replaced == 0 else
+                f"{replaced} worker processes were replaced during the run (after timed-out or crashed plans), "
+                "so the total mixes fresh workers with old ones; the server process itself never restarts",
     }
 
 

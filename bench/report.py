@@ -87,7 +87,9 @@ def memory_lines(results: dict[str, Any]) -> list[str]:
     return [f"Memory: VmRSS of the server process plus its workers over {m['plans']} consecutive plans "
             f"(after {m['warmup_plans']} warm-up plans): {m['baseline_rss_kib'] / 1024:.0f} MiB -> "
             f"{m['final_rss_kib'] / 1024:.0f} MiB (peak {m['peak_rss_kib'] / 1024:.0f} MiB), growth "
-            f"{m['growth_percent']:.2f} %; {m['failures']} failed plans." + (f" {m['note']}." if m.get("note") else ""),
+            f"{m['growth_percent']:.2f} %; the server process alone {m['server_baseline_rss_kib'] / 1024:.1f} -> "
+            f"{m['server_final_rss_kib'] / 1024:.1f} MiB ({m['server_growth_percent']:+.2f} %); "
+            f"{m['failures']} failed plans." + (f" {m['note']}." if m.get("note") else ""),
             ""]
 
 

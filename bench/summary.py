@@ -151,7 +151,8 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
                 worst <= 5)
     memory = results.get("memory")
     if memory:
-        add(f"RSS growth < 5 % over {memory['plans']} plans", f"{memory['growth_percent']:.2f} %",
+        add(f"RSS growth < 5 % over {memory['plans']} plans",
+            f"{memory['growth_percent']:.2f} % (server process alone {memory['server_growth_percent']:.2f} %)",
             memory["growth_percent"] < 5,
             "; ".join(n for n in (memory.get("note", ""),
                                   "" if memory["plans"] >= 2000 else "fewer plans than the target's 2,000") if n))
