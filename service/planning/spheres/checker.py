@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import flat
 from . import kernels as k
 from .obstacles import Obstacle, pack_obstacles
 from .pair_tables import PairTable, pack_tables
@@ -101,6 +102,9 @@ class SphereChecker:
             self._mask[:] = 0
         self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))
         self._hits = np.zeros((max_hits, 3), np.int64)
+        # one set of buffers for all kernel calls: a few arguments keep numba's dispatch cheap
+        self._flat = flat.pack(flat.robot_arrays(self._r) + flat.obstacle_arrays(self._o)
+                               + flat.table_arrays(self._tables) + [self._mask, self._active, self._pairs])
         self.nv = j.nv
 
     def _dofs(self, q: np.ndarray) -> np.ndarray:
@@ -121,8 +125,7 @@ class SphereChecker:
         state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
         False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
         dofs = self._dofs(states).reshape(-1, self.nv)
-        flags, hit_state, n = k.check_states(self._r, self._o, self._mask, self._active, self._pairs, self._tables, dofs,
-                                             not all_pairs, stop_at_first, self._hits)
+        flags, hit_state, n = flat.check_states_flat(*self._flat, dofs, not all_pairs, stop_at_first, self._hits)
         return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
 
     def first_maybe_colliding(self, states: np.ndarray) -> int:
@@ -142,9 +145,8 @@ class SphereChecker:
             raise ValueError("max_step_rad must be > 0")
         w = self._dofs(waypoints).reshape(-1, self.nv)
         hit_q = np.empty((max_hit_states, self.nv))
-        nxt, n_states, n_rows, total, positions, row_state = k.scan_polyline(
-            self._r, self._o, self._mask, self._active, self._pairs, self._tables, w, float(max_step_rad), include_first, start,
-            max_hit_states, False, hit_q, self._hits)
+        nxt, n_states, n_rows, total, positions, row_state = flat.scan_polyline_flat(
+            *self._flat, w, float(max_step_rad), include_first, start, max_hit_states, False, hit_q, self._hits)
         return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
                           self._hits[:n_rows].copy(), row_state[:n_rows].copy())
 

@@ -1,0 +1,106 @@
+"""Everything a kernel call needs, in four arrays.
+
+A numba call unboxes every argument: with ~35 arrays (robot, obstacles, tables) that cost
+~18 us per call, more than checking a state. So the Python side packs all of them into one
+float64, one int64 and one uint8 buffer plus a layout table, and the compiled entry points
+rebuild the namedtuples from views (free inside numba): a call then costs a few us.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numba as nb
+import numpy as np
+
+from .kernels import PackedRobot, check_states, scan_polyline
+from .obstacles import PackedObstacles
+from .pair_tables import PackedTables
+
+_F, _I, _U = 0, 1, 2
+
+
+def pack(arrays: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(floats, ints, bytes, layout[k] = (buffer, offset, d0, d1, d2)) for the arrays in order."""
+    parts: dict[int, list[np.ndarray]] = {_F: [], _I: [], _U: []}
+    sizes = {_F: 0, _I: 0, _U: 0}
+    layout = np.zeros((len(arrays), 5), np.int64)
+    for k, a in enumerate(arrays):
+        a = np.asarray(a)
+        buf = _U if a.dtype == np.uint8 else _I if np.issubdtype(a.dtype, np.integer) else _F
+        shape = list(a.shape) + [1] * (3 - a.ndim)
+        layout[k] = (buf, sizes[buf], *shape)
+        parts[buf].append(a.ravel())
+        sizes[buf] += a.size
+    f = np.concatenate(parts[_F]).astype(np.float64) if parts[_F] else np.zeros(0)
+    i = np.concatenate(parts[_I]).astype(np.int64) if parts[_I] else np.zeros(0, np.int64)
+    u = np.concatenate(parts[_U]).astype(np.uint8) if parts[_U] else np.zeros(0, np.uint8)
+    return f, i, u, layout
+
+
+def robot_arrays(r: PackedRobot) -> list[np.ndarray]:
+    return list(r)
+
+
+def obstacle_arrays(o: PackedObstacles) -> list[np.ndarray]:
+    return list(o[:-1]) + [np.array([o.n_owners], np.int64)]
+
+
+def table_arrays(t: PackedTables) -> list[np.ndarray]:
+    return list(t)
+
+
+@nb.njit(cache=True, inline="always")
+def _n(layout, k):
+    return layout[k, 2] * layout[k, 3] * layout[k, 4]
+
+
+@nb.njit(cache=True, inline="always")
+def _v1(buf, layout, k):
+    o = layout[k, 1]
+    return buf[o : o + _n(layout, k)]
+
+
+@nb.njit(cache=True, inline="always")
+def _v2(buf, layout, k):
+    return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3]))
+
+
+@nb.njit(cache=True, inline="always")
+def _v3(buf, layout, k):
+    return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3], layout[k, 4]))
+
+
+@nb.njit(cache=True)
+def unpack(f, i, u, layout):
+    """(robot, obstacles, tables, mask, active, pairs) views; order as in SphereChecker."""
+    rb = PackedRobot(_v1(i, layout, 0), _v1(i, layout, 1), _v2(f, layout, 2), _v3(f, layout, 3),
+                     _v1(i, layout, 4), _v1(i, layout, 5), _v3(f, layout, 6), _v1(i, layout, 7),
+                     _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
+                     _v2(f, layout, 12), _v1(f, layout, 13), _v2(i, layout, 14), _v1(i, layout, 15),
+                     _v1(u, layout, 16), _v2(f, layout, 17))
+    k = 18
+    ob = PackedObstacles(_v1(i, layout, k), _v2(f, layout, k + 1), _v3(f, layout, k + 2), _v2(f, layout, k + 3),
+                         _v1(i, layout, k + 4), _v2(f, layout, k + 5), _v1(i, layout, k + 6), _v1(i, layout, k + 7),
+                         _v2(f, layout, k + 8), _v1(f, layout, k + 9), _v1(i, layout, k + 10)[0])
+    k = 29
+    tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
+                      _v2(i, layout, k + 4), _v1(f, layout, k + 5))
+    mask = _v2(u, layout, 35)
+    active = _v1(u, layout, 36)
+    pairs = _v2(i, layout, 37)
+    return rb, ob, tb, mask, active, pairs
+
+
+@nb.njit(cache=True)
+def check_states_flat(f, i, u, layout, dofs, first_only, stop_at_first_state, hits):
+    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout)
+    return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits)
+
+
+@nb.njit(cache=True)
+def scan_polyline_flat(f, i, u, layout, waypoints, max_step, include_first, start, max_hit_states, first_only,
+                       hit_q, hits):
+    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout)
+    return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
+                         max_hit_states, first_only, hit_q, hits)
