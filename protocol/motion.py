@@ -22,7 +22,6 @@ Imports no numpy (the client validates with it before sending).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +38,8 @@ MIN_MAX_STEP_M = 1e-4
 MAX_MAX_STEP_M = 1.0
 MAX_JUMP_THRESHOLD = 1e3
 CONSTRAINT_KINDS = ("orientation", "position")
+MAX_TOLERANCE_RAD = 3.1416
+"""pi, rounded up as people type it: a tolerance this large leaves that axis free."""
 
 _GOAL = PlanStatus.INVALID_GOAL
 
@@ -194,8 +195,8 @@ def _orientation(value: Any, field: str) -> dict[str, Any]:
     tols = [f.number(tol, f"{field}.tolerance")] * 3 if isinstance(tol, int | float) and not isinstance(tol, bool) \
         else f.number_list(tol, f"{field}.tolerance", length=3)
     for i, t in enumerate(tols):
-        if not 0.0 < t <= math.pi:
-            raise f.fail(f"{field}.tolerance[{i}]", f"{t} outside (0, pi]")
+        if not 0.0 < t <= MAX_TOLERANCE_RAD:
+            raise f.fail(f"{field}.tolerance[{i}]", f"{t} outside (0, {MAX_TOLERANCE_RAD}]")
     return {"link": link, "orientation": list(quat), "tolerance": tols}
 
 

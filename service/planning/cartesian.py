@@ -45,7 +45,8 @@ MAX_JOINT_RATE = 20.0
 MAX_JOINT_STEP_FLOOR_RAD = 1e-3
 """Joint changes below this never count as a jump (noise at tiny steps)."""
 ROTATION_SAMPLES = 16
-"""Slerp samples per segment when checking a row's orientation against a rotation-only segment."""
+ROTATION_REFINEMENTS = 3
+"""Nearest slerp orientation to a row: a grid of this many samples, refined this many times."""
 
 
 @dataclass(slots=True)
@@ -252,6 +253,25 @@ def _cut_segments(segments: list[Segment], done: float) -> list[Segment]:
     return out
 
 
+def _candidates(seg: Segment, p: np.ndarray, r: np.ndarray) -> list[float]:
+    """Parameters of the points on ``seg`` nearest to position ``p`` and to orientation ``r``."""
+    out = []
+    d = seg.p1 - seg.p0
+    dd = float(d @ d)
+    if dd > 1e-12:
+        out.append(float(np.clip((p - seg.p0) @ d / dd, 0.0, 1.0)))
+    if seg.q0.angularDistance(seg.q1) > 1e-9:
+        lo, hi = 0.0, 1.0
+        for _ in range(ROTATION_REFINEMENTS):  # slerp is a geodesic: the angle to r is unimodal enough
+            grid = np.linspace(lo, hi, ROTATION_SAMPLES + 1)
+            angles = [float(np.linalg.norm(pin.log3(seg.q0.slerp(float(s), seg.q1).matrix().T @ r))) for s in grid]
+            k = int(np.argmin(angles))
+            step = (hi - lo) / ROTATION_SAMPLES
+            lo, hi = max(0.0, grid[k] - step), min(1.0, grid[k] + step)
+        out.append(float(grid[k]))
+    return out or [0.0]
+
+
 class Corridor:
     """Rows whose tip stays near the achieved line segments (the gate's Cartesian check)."""
 
@@ -272,12 +292,8 @@ class Corridor:
         p, r = cur.translation, cur.rotation
         best = (np.inf, np.inf)
         for seg in self.segments:
-            d = seg.p1 - seg.p0
-            dd = float(d @ d)
-            grid = [float(np.clip((p - seg.p0) @ d / dd, 0.0, 1.0))] if dd > 1e-12 else \
-                np.linspace(0.0, 1.0, ROTATION_SAMPLES + 1)
-            for s in grid:
-                ref = seg.at(float(s))
+            for s in _candidates(seg, p, r):
+                ref = seg.at(s)
                 dev = (float(np.linalg.norm(p - ref.translation)), float(np.linalg.norm(pin.log3(ref.rotation.T @ r))))
                 if dev[0] <= self.pos_tol and dev[1] <= self.rot_tol:
                     return dev

@@ -26,12 +26,12 @@ from .checker import Checker
 from .constraints import ConstrainedChecker, PathConstraints
 from .planner import PlanResult, make_planner, seed_ompl
 
-DELTA_RAD = 0.05
+DELTA_RAD = 0.1
 """Step of OMPL's discrete geodesic along the constraint set (joint-space L2, radians)."""
 PROJECTION_TOLERANCE = 1e-4
 """|residual| OMPL's Newton projection stops at (radians / metres of excess)."""
-RANGE_RAD = 0.5
-"""Tree extension step on the constraint set (OMPL's default is much larger)."""
+RANGE_RAD = 1.5
+"""Tree extension step on the constraint set (0.3 and 0.5 rad solved far less often in 3 s)."""
 
 
 class _DeadZone(ob.Constraint):
@@ -55,6 +55,8 @@ class ConstrainedProblem:
         self.dof = dof = g.dof
         self.checker = checker
         self.exact = ConstrainedChecker(checker, constraints.states_satisfied)
+        self.margin = ConstrainedChecker(checker, lambda qs: np.array(
+            [constraints.satisfied(q, planning=True) for q in qs], dtype=bool))
         ambient = ob.RealVectorStateSpace(dof)
         bounds = ob.RealVectorBounds(dof)
         for i in range(dof):
@@ -123,7 +125,23 @@ class ConstrainedProblem:
             q[-1] = end
         else:
             q = np.vstack([q, end])
-        simplify_s = time.perf_counter() - t1
         if not self.exact.path_valid(q):
-            return PlanResult(None, "failed", plan_s, simplify_s)
-        return PlanResult(q, "exact", plan_s, simplify_s)
+            return PlanResult(None, "failed", plan_s, time.perf_counter() - t1)
+        q = shortcut(q, self.margin)
+        return PlanResult(q, "exact", plan_s, time.perf_counter() - t1)
+
+
+def shortcut(path: np.ndarray, checker: ConstrainedChecker) -> np.ndarray:
+    """Fewer waypoints: from each kept state, the farthest later one reachable in a straight,
+    valid joint-space line (tried by halving the gap). A geodesic polyline has a corner every
+    DELTA_RAD, which the spline timing cannot follow; the straight lines kept here satisfy the
+    constraints with the planning margin, so the spline stays inside the full tolerance."""
+    kept = [0]
+    i = 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and not checker.motion_valid(path[i], path[j]):
+            j = i + max(1, (j - i) // 2)
+        kept.append(j)
+        i = j
+    return path[kept]
