@@ -2,10 +2,11 @@
 
 Why projection and not rejection: OMPL 2's Python bindings let us subclass ``ob.Constraint``
 (function + Jacobian, called from C++), but not replace the state sampler RRTConnect draws
-from. Rejection (uniform samples, constraint in the validity check) then almost never samples
-a state with the hand level within 0.1 rad, and straight joint-space extensions leave the
-constraint set; the projected space samples *on* it and extends along it (measured in
-bench/cartesian.py: see the module docstring there).
+from, so the alternative is rejection: uniform samples, the constraint in the validity check.
+Measured on the panda carrying level past a hanging block (``python -m bench.cartesian
+--rejection``, 2 s budget): at 0.1 rad tilt tolerance both solve about 3/4 of the problems
+(projection 15/20, rejection 16/20, median 0.5 s vs 0.8 s); at 0.03 rad rejection solves 0/10
+and projection 6/10. Tight tolerances are the case that matters, so the core projects.
 
 The planner's constraint is the dead-zone residual of :class:`~.constraints.PathConstraints`
 with the planning margin; states are also collision-checked (:class:`~.checker.Checker`) and
