@@ -96,6 +96,9 @@ class PlannerPolicy:
             returns. Keys and values match ``^[A-Za-z][A-Za-z0-9_-]*$``; values are distinct.
         endpoints: Several ``tcp://host:port`` servers instead of host and port; requests are
             spread over them (plansidecar addition).
+        server_public_key: The server's CURVE public key (Z85) for a server run with
+            ``--curve-secret-key``; falls back to ``PLANSIDECAR_CURVE_SERVER_KEY``. Requests, the
+            token and the scene then travel encrypted (plansidecar addition).
         **kwargs: Ignored (logged at debug), as the strands-robots Policy contract requires.
     """
 
@@ -108,6 +111,7 @@ class PlannerPolicy:
         api_token: str | None = None,
         joint_name_map: dict[str, str] | None = None,
         endpoints: Sequence[str] | None = None,
+        server_public_key: str | None = None,
         **kwargs: Any,
     ) -> None:
         if (problem := port_error(port)) is not None:
@@ -119,10 +123,11 @@ class PlannerPolicy:
         self.planning_group = planning_group
         self._robot_state_keys: list[str] = []
         token = api_token or next((os.environ[v] for v in TOKEN_ENV_VARS if os.environ.get(v)), None)
+        curve = {"server_public_key": server_public_key or os.environ.get("PLANSIDECAR_CURVE_SERVER_KEY") or None}
         if endpoints is None:
-            self._client = PlannerClient(tcp_endpoint(host, port), timeout_ms=self.timeout_ms, api_token=token)
+            self._client = PlannerClient(tcp_endpoint(host, port), timeout_ms=self.timeout_ms, api_token=token, **curve)
         else:
-            self._client = PlannerClient(endpoints=endpoints, timeout_ms=self.timeout_ms, api_token=token)
+            self._client = PlannerClient(endpoints=endpoints, timeout_ms=self.timeout_ms, api_token=token, **curve)
         if kwargs:
             logger.debug("%s ignoring unknown constructor kwargs: %s", type(self).__name__, sorted(kwargs))
 

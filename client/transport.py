@@ -12,6 +12,8 @@ Wire habits (the server side is ``plansidecar.protocol.envelope``):
   reply or its own deadline; the socket closes when the last of them is done. A reply that
   arrives for a call that already gave up finds no waiter and is dropped (and counted in
   :attr:`AsyncPlannerClient.late_replies`), so it can never reach another call.
+* With ``server_public_key`` every socket is a ZMQ CURVE client (encrypted, and only the
+  holder of the server's secret key can answer); each client makes its own throwaway keypair.
 * A reply that cannot be correlated at all (not msgpack, not a map, no ``request_id``) means
   the peer is not a plansidecar server: every call waiting on that socket fails with
   :class:`PlannerConnectionError` and the socket is retired.
@@ -24,10 +26,12 @@ import itertools
 import logging
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import zmq
 import zmq.asyncio
+from zmq.utils import z85
 
 from plansidecar.protocol import ProtocolError, decode, encode
 from plansidecar.protocol.limits import MAX_MESSAGE_BYTES
@@ -73,10 +77,55 @@ def check_timeout_ms(value: Any, name: str = "timeout_ms") -> int:
     return int(value)
 
 
+@dataclass(frozen=True, slots=True)
+class CurveKeys:
+    """Z85 keys (bytes) of one encrypted client: the server's public key and our own pair."""
+
+    server_public: bytes
+    public: bytes
+    secret: bytes = field(repr=False)
+
+
+def curve_keys(server_public_key: str | bytes | None,
+               client_keypair: tuple[str | bytes, str | bytes] | None) -> CurveKeys | None:
+    """Checked CURVE keys, or None for a plaintext client; ValueError naming a bad argument."""
+    if server_public_key is None:
+        if client_keypair is not None:
+            raise ValueError("client_keypair needs server_public_key (CURVE encrypts only with the server's key)")
+        return None
+    if not zmq.has("curve"):
+        raise ValueError("server_public_key: this pyzmq/libzmq has no CURVE support")
+    server = _z85_key(server_public_key, "server_public_key")
+    if client_keypair is None:
+        public, secret = zmq.curve_keypair()  # a throwaway pair: the server authenticates by token
+    else:
+        if isinstance(client_keypair, str | bytes) or len(client_keypair) != 2:
+            raise ValueError("client_keypair must be a (public, secret) pair of Z85 keys")
+        public = _z85_key(client_keypair[0], "client_keypair public key")
+        secret = _z85_key(client_keypair[1], "client_keypair secret key")
+        if zmq.curve_public(secret) != public:
+            raise ValueError("client_keypair: the public key does not belong to the secret key")
+    return CurveKeys(server, public, secret)
+
+
+def _z85_key(value: str | bytes, name: str) -> bytes:
+    """A 40-character Z85 key as bytes (the key itself never goes into the message)."""
+    if isinstance(value, str):
+        value = value.strip().encode("ascii", "replace")
+    if not isinstance(value, bytes) or len(value) != 40:
+        raise ValueError(f"{name} must be a 40-character Z85 key (plansidecar keygen prints one)")
+    try:
+        z85.decode(value)
+    except (ValueError, KeyError, TypeError):
+        raise ValueError(f"{name} is not a Z85 key") from None
+    return value
+
+
 class _Channel:
     """One DEALER socket, the calls waiting on it, and the task that reads its replies."""
 
-    def __init__(self, context: zmq.asyncio.Context, endpoints: Sequence[str], owner: AsyncPlannerClient) -> None:
+    def __init__(self, context: zmq.asyncio.Context, endpoints: Sequence[str], owner: AsyncPlannerClient,
+                 curve: CurveKeys | None = None) -> None:
         self.owner = owner
         self.endpoints = tuple(endpoints)
         self.pending: dict[int, asyncio.Future[dict[str, Any]]] = {}
@@ -85,6 +134,10 @@ class _Channel:
         self.close_error: BaseException = PlannerConnectionError("the client was closed")
         self.socket = context.socket(zmq.DEALER)
         self.socket.setsockopt(zmq.LINGER, 0)
+        if curve is not None:
+            self.socket.curve_serverkey = curve.server_public
+            self.socket.curve_publickey = curve.public
+            self.socket.curve_secretkey = curve.secret
         # Queue requests only on completed connections: with several endpoints a dead server
         # then gets no share of the round-robin; with one, a call waits (within its timeout)
         # for the connection instead of being buffered into a pipe that may never drain.
@@ -196,8 +249,14 @@ class AsyncPlannerClient:
             DEALER round-robin (over the ones currently connected).
         timeout_ms: Default bound on each call, in milliseconds; each call may override it.
             Keep it above the ``allowed_planning_time`` you ask for.
-        api_token: Sent with every request. Travels in plaintext: a warning is logged when any
-            endpoint is not loopback.
+        api_token: Sent with every request. Travels in plaintext unless ``server_public_key``
+            is given: a warning is logged when any endpoint is not loopback.
+        server_public_key: The server's ZMQ CURVE public key (40 Z85 characters, from
+            ``plansidecar keygen``) for a server run with ``--curve-secret-key``: every request
+            and reply is then encrypted, and only that server can answer. A wrong key, or a
+            server without CURVE, fails the handshake silently: calls raise PlannerTimeoutError.
+        client_keypair: ``(public, secret)`` Z85 keys of this client; by default a fresh pair is
+            made per client (the server does not check client keys; the token says who may plan).
         max_request_bytes: Requests larger than this are refused before sending (the server
             drops oversized messages at the socket, which would leave the call to time out).
         context: A ``zmq.asyncio.Context`` to use; by default the client owns one.
@@ -215,6 +274,8 @@ class AsyncPlannerClient:
         api_token: str | None = None,
         max_request_bytes: int = MAX_MESSAGE_BYTES,
         context: zmq.asyncio.Context | None = None,
+        server_public_key: str | bytes | None = None,
+        client_keypair: tuple[str | bytes, str | bytes] | None = None,
     ) -> None:
         if endpoints is not None:
             if endpoint != DEFAULT_ENDPOINT:
@@ -229,6 +290,7 @@ class AsyncPlannerClient:
         self._endpoints = tuple(chosen)
         self._timeout_ms = check_timeout_ms(timeout_ms)
         self._api_token = api_token or None
+        self._curve = curve_keys(server_public_key, client_keypair)
         self._max_request_bytes = check_timeout_ms(max_request_bytes, "max_request_bytes")
         self._own_context = context is None
         self._context = context if context is not None else zmq.asyncio.Context()
@@ -239,7 +301,8 @@ class AsyncPlannerClient:
         self._closed = False
         self.late_replies = 0
         """Replies that arrived after their call gave up (timed out or was cancelled); dropped."""
-        warn_if_token_leaves_host(self._endpoints, self._api_token, logger)
+        if self._curve is None:  # with CURVE the token travels encrypted
+            warn_if_token_leaves_host(self._endpoints, self._api_token, logger)
 
     def __repr__(self) -> str:  # never shows the token
         return f"AsyncPlannerClient(endpoints={list(self._endpoints)!r}, timeout_ms={self._timeout_ms})"
@@ -251,6 +314,11 @@ class AsyncPlannerClient:
     @property
     def timeout_ms(self) -> int:
         return self._timeout_ms
+
+    @property
+    def encrypted(self) -> bool:
+        """True when connections use ZMQ CURVE (``server_public_key`` was given)."""
+        return self._curve is not None
 
     @property
     def closed(self) -> bool:
@@ -354,7 +422,7 @@ class AsyncPlannerClient:
     def _current_channel(self) -> _Channel:
         if self._channel is None or self._channel.retired:
             self._channels = [c for c in self._channels if not c.closed]
-            self._channel = _Channel(self._context, self._endpoints, self)
+            self._channel = _Channel(self._context, self._endpoints, self, self._curve)
             self._channels.append(self._channel)
         return self._channel
 

@@ -20,7 +20,9 @@ RunningServer:
     (subprocess.Popen); ``request(message, timeout_ms=10000, delimiter=True) -> dict`` (one
     DEALER round trip; adds ``api_token`` when the server has one and the message has none);
     ``ping() -> dict``; ``worker_pids() -> list[int]``; ``stop(timeout_s=30) -> int`` (SIGTERM,
-    then SIGKILL; returns the exit code); ``output() -> tuple[str, str]`` (stdout, stderr so far).
+    then SIGKILL; returns the exit code); ``output() -> tuple[str, str]`` (stdout, stderr so far);
+    ``curve_public_key`` (Z85 str, or None): set when ``args`` (``--curve-secret-key``) or ``env``
+    (``PLANSIDECAR_CURVE_SECRET_KEY[_FILE]``) give the server a key; ``request`` then talks CURVE.
 
 Every server runs ``python -m plansidecar.service serve --robot panda --host 127.0.0.1
 --port <free> <args>`` with the PLANSIDECAR_* / MOVEIT2_API_TOKEN environment cleared, waits
@@ -71,6 +73,7 @@ class RunningServer:
         self.port = free_port()
         self.token = token
         self.endpoint = f"tcp://{self.host}:{self.port}"
+        self.curve_public_key = _curve_public_key(args, env)
         self._logdir = Path(tempfile.mkdtemp(prefix="plansidecar-test-"))
         self._stdout = open(self._logdir / "stdout", "w+b")  # noqa: SIM115 - closed in stop()
         self._stderr = open(self._logdir / "stderr", "w+b")  # noqa: SIM115
@@ -109,6 +112,9 @@ class RunningServer:
         context = zmq.Context.instance()
         sock = context.socket(zmq.DEALER)
         sock.setsockopt(zmq.LINGER, 0)
+        if self.curve_public_key is not None:
+            sock.curve_serverkey = self.curve_public_key.encode()
+            sock.curve_publickey, sock.curve_secretkey = zmq.curve_keypair()
         try:
             sock.connect(self.endpoint)
             body = msgpack.packb(message, use_bin_type=True)
@@ -155,6 +161,18 @@ class RunningServer:
     def output(self) -> tuple[str, str]:
         return ((self._logdir / "stdout").read_text(errors="replace"),
                 (self._logdir / "stderr").read_text(errors="replace"))
+
+
+def _curve_public_key(args: tuple[str, ...], env: dict[str, str] | None) -> str | None:
+    """The server's CURVE public key when ``args`` or ``env`` give it a secret key (inline or a file)."""
+    from plansidecar.service.cli.keygen import public_of, read_key
+
+    env = env or {}
+    if "--curve-secret-key" in args:
+        value = args[args.index("--curve-secret-key") + 1]
+    else:
+        value = env.get("PLANSIDECAR_CURVE_SECRET_KEY_FILE") or env.get("PLANSIDECAR_CURVE_SECRET_KEY")
+    return public_of(read_key(value, "test server key", secret=True)) if value else None
 
 
 ServerFactory = Callable[..., RunningServer]

@@ -13,7 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-SUBCOMMANDS = ("serve", "ping", "robots", "plan", "plot", "view")
+SUBCOMMANDS = ("serve", "ping", "keygen", "robots", "plan", "plot", "view")
 
 
 class CliError(Exception):

@@ -6,9 +6,9 @@ names work on the command line, in a container and in a systemd unit::
     PLANSIDECAR_HOST, PLANSIDECAR_PORT, PLANSIDECAR_ROBOT, PLANSIDECAR_URDF, PLANSIDECAR_SRDF,
     PLANSIDECAR_PACKAGE_DIRS (os.pathsep-separated), PLANSIDECAR_ROBOT_CONFIG, PLANSIDECAR_GROUP,
     PLANSIDECAR_WORKERS, PLANSIDECAR_API_TOKEN (or MOVEIT2_API_TOKEN), PLANSIDECAR_API_TOKEN_FILE,
-    PLANSIDECAR_INSECURE, PLANSIDECAR_MAX_QUEUE, PLANSIDECAR_MAX_MESSAGE_BYTES,
-    PLANSIDECAR_DEFAULT_PLANNING_TIME, PLANSIDECAR_DEADLINE_MARGIN, PLANSIDECAR_SHUTDOWN_TIMEOUT,
-    PLANSIDECAR_LOG_LEVEL
+    PLANSIDECAR_INSECURE, PLANSIDECAR_CURVE_SECRET_KEY, PLANSIDECAR_CURVE_SECRET_KEY_FILE,
+    PLANSIDECAR_MAX_QUEUE, PLANSIDECAR_MAX_MESSAGE_BYTES, PLANSIDECAR_DEFAULT_PLANNING_TIME,
+    PLANSIDECAR_DEADLINE_MARGIN, PLANSIDECAR_SHUTDOWN_TIMEOUT, PLANSIDECAR_LOG_LEVEL
 """
 
 from __future__ import annotations
@@ -43,6 +43,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     net.add_argument("--api-token-file", help="read the token from this file [PLANSIDECAR_API_TOKEN_FILE]")
     net.add_argument("--insecure", action="store_true", default=None,
                      help="allow a non-loopback bind without a token [PLANSIDECAR_INSECURE=1]")
+    net.add_argument("--curve-secret-key", metavar="KEY_OR_FILE",
+                     help="encrypt every connection with ZMQ CURVE: a Z85 secret key or a key file from "
+                          "'plansidecar keygen'; clients need the public key "
+                          "[PLANSIDECAR_CURVE_SECRET_KEY, PLANSIDECAR_CURVE_SECRET_KEY_FILE; prefer a file]")
     robot = p.add_argument_group("robot")
     robot.add_argument("--robot", help="built-in robot name, or 'list' to show them [PLANSIDECAR_ROBOT, default panda]")
     robot.add_argument("--urdf", help="your own URDF (instead of --robot) [PLANSIDECAR_URDF]")
@@ -90,9 +94,14 @@ def _flag(raw: str) -> bool:
 
 
 def _token(args: argparse.Namespace) -> str | None:
-    if args.api_token:
-        return args.api_token
-    path = args.api_token_file or os.environ.get("PLANSIDECAR_API_TOKEN_FILE")
+    return token_from(args.api_token, args.api_token_file)
+
+
+def token_from(token: str | None, token_file: str | None) -> str | None:
+    """The api token: given, else read from a file (option, then PLANSIDECAR_API_TOKEN_FILE), else env."""
+    if token:
+        return token
+    path = token_file or os.environ.get("PLANSIDECAR_API_TOKEN_FILE")
     if path:
         try:
             token = Path(path).read_text().strip()
@@ -104,6 +113,23 @@ def _token(args: argparse.Namespace) -> str | None:
     for name in TOKEN_ENV:
         if os.environ.get(name):
             return os.environ[name]
+    return None
+
+
+CURVE_SECRET_ENV = ("PLANSIDECAR_CURVE_SECRET_KEY", "PLANSIDECAR_CURVE_SECRET_KEY_FILE")
+
+
+def curve_secret_key(args: argparse.Namespace) -> str | None:
+    """The server's CURVE secret key (Z85) from the option or the environment; None: plaintext."""
+    from .keygen import read_key
+
+    value = getattr(args, "curve_secret_key", None)
+    if value:
+        return read_key(value, "--curve-secret-key", secret=True)
+    if os.environ.get(CURVE_SECRET_ENV[1]):
+        return read_key(os.environ[CURVE_SECRET_ENV[1]], CURVE_SECRET_ENV[1], secret=True)
+    if os.environ.get(CURVE_SECRET_ENV[0]):
+        return read_key(os.environ[CURVE_SECRET_ENV[0]], CURVE_SECRET_ENV[0], secret=True)
     return None
 
 
@@ -130,6 +156,7 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
         workers=_pick(args.workers, "PLANSIDECAR_WORKERS", int, None),
         api_token=_token(args),
         insecure=_pick(args.insecure, "PLANSIDECAR_INSECURE", _flag, False),
+        curve_secret_key=curve_secret_key(args),
         max_queue=_pick(args.max_queue, "PLANSIDECAR_MAX_QUEUE", int, 64),
         max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, MAX_MESSAGE_BYTES),
         default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float, 5.0),

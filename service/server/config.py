@@ -27,6 +27,9 @@ class ServerConfig:
     """Every request must carry it when set. Never logged (kept out of repr)."""
     insecure: bool = False
     """Allow a non-loopback bind without a token."""
+    curve_secret_key: str | None = field(default=None, repr=False)
+    """Z85 CURVE secret key: when set, every connection is encrypted (ZMQ CURVE) and only
+    clients holding the matching public key get through. Never logged (kept out of repr)."""
     max_queue: int = 64
     """Plan requests waiting for a worker; one more is refused with ``overloaded`` at once."""
     max_message_bytes: int = MAX_MESSAGE_BYTES
@@ -82,12 +85,37 @@ class ServerConfig:
             raise ConfigError(f"--default-planning-time must be in (0, {self.max_planning_time_s}] s")
         if self.api_token is not None and not self.api_token:
             raise ConfigError("the api token is empty")
+        if self.curve_secret_key is not None:
+            _check_curve_key(self.curve_secret_key)
         if not self.loopback and not self.api_token and not self.insecure:
             raise ConfigError(
                 f"refusing to bind {self.host} (not loopback) without an api token; "
                 "set PLANSIDECAR_API_TOKEN or --api-token, or pass --insecure")
 
+    @property
+    def curve_public_key(self) -> str | None:
+        """The public key clients need (Z85), derived from the secret key; None without CURVE."""
+        if self.curve_secret_key is None:
+            return None
+        import zmq
+
+        return zmq.curve_public(self.curve_secret_key.encode("ascii")).decode("ascii")
+
     def budget_s(self, allowed_planning_time: float | None) -> float:
         """The planning budget of one request, in seconds."""
         wanted = allowed_planning_time if allowed_planning_time is not None else self.default_planning_time_s
         return min(wanted, self.max_planning_time_s)
+
+
+def _check_curve_key(key: str) -> None:
+    import zmq
+    from zmq.utils import z85
+
+    if not zmq.has("curve"):
+        raise ConfigError("--curve-secret-key: this libzmq was built without CURVE")
+    try:
+        ok = len(key) == 40 and len(z85.decode(key)) == 32
+    except (ValueError, KeyError, TypeError):
+        ok = False
+    if not ok:
+        raise ConfigError("--curve-secret-key: expected a 40-character Z85 key (plansidecar keygen makes one)")

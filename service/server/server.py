@@ -71,10 +71,12 @@ class Server:
         gate = TokenGate(config.api_token, config.bad_token_limit, config.bad_token_window_s)
         self._dispatcher = Dispatcher(handlers, gate, self.state, self._send, config.max_message_bytes)
         self._receiver = asyncio.get_running_loop().create_task(self._receive())
+        curve = config.curve_public_key
         print(f"plansidecar: serving {info.name} on {config.endpoint} with {config.worker_count} workers"
-              f"{' (api token required)' if gate.enabled else ''}", flush=True)
-        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s", info.name, config.endpoint,
-                    config.worker_count, config.max_queue, gate.enabled)
+              f"{' (api token required)' if gate.enabled else ''}"
+              f"{f' (CURVE encrypted, server public key {curve})' if curve else ''}", flush=True)
+        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s curve=%s", info.name,
+                    config.endpoint, config.worker_count, config.max_queue, gate.enabled, curve is not None)
 
     async def main_loop(self) -> None:
         await self._exit.wait()
@@ -122,6 +124,12 @@ class Server:
         sock.setsockopt(zmq.LINGER, SEND_LINGER_MS)
         if config.ipv6:
             sock.setsockopt(zmq.IPV6, 1)
+        if config.curve_secret_key is not None:
+            # Encrypts every connection; a peer without our public key fails the handshake inside
+            # libzmq and never reaches the dispatcher. No ZAP handler: any client keypair may
+            # connect, the api token still says who may plan.
+            sock.curve_server = True
+            sock.curve_secretkey = config.curve_secret_key.encode("ascii")
         try:
             sock.bind(config.endpoint)
         except zmq.ZMQError as exc:
