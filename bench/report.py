@@ -144,7 +144,11 @@ def generated(results: dict[str, Any], json_path: Path) -> str:
               f"(+{100 * checker['velocity_tol']:.1f} %); second divided differences within acceleration limits "
               f"{checker['acceleration_limits']} rad/s² (+{100 * checker['acceleration_tol']:.0f} %) from "
               f"{checker['acceleration_source']} — the URDF has none; mplib is given the same limits. "
-              f"First and last rows within {checker['endpoint_tol_rad']} rad of start and goal.", "", END]
+              f"First and last rows within {checker['endpoint_tol_rad']} rad of start and goal.", "",
+              "mplib runs in bench/.venv-mplib (numpy < 2) via bench/peers/mplib_peer.py: `Planner(panda.urdf, "
+              "\"panda_link8\", srdf=panda.srdf, joint_vel_limits=<URDF>, joint_acc_limits=<same as above>)`, "
+              "the world's boxes and cylinders as FCL objects, `plan_qpos(planning_time=1, time_step=0.01)` with "
+              "its other defaults (rrt_range 0.1, simplify on).", "", END]
     return "\n".join(lines)
 
 
