@@ -45,6 +45,10 @@ def stage_table(results: dict[str, Any]) -> list[str]:
                   "| " + " | ".join(keys) + " |", "|" + "---:|" * len(keys),
                   "| " + " | ".join(f"{_f(s['stage_ms'][k]['median'], 2)} / {_f(s['stage_ms'][k]['p95'], 2)}"
                                     for k in keys) + " |", ""]
+        outside = s.get("outside_stages_ms", {})
+        if outside.get("median") is not None:
+            lines += [f"Latency outside the reported stages (latency minus their sum): median "
+                      f"{outside['median']:.2f} ms, p95 {outside['p95']:.2f} ms.", ""]
     return lines
 
 

@@ -48,6 +48,8 @@ def scenario_summary(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         values = [v for v in values if v is not None]
         if values:
             stage_ms[key] = {"median": percentile(values, 50), "p95": percentile(values, 95)}
+    outside = [r["latency_ms"] - 1000.0 * sum(v for v in r["timings"].values() if isinstance(v, int | float))
+               for r in success if r.get("timings")]
     ps_keys = plan_simplify_keys(records)
     plan_simplify = [v for v in (_timing_ms(r, ps_keys) for r in success) if v is not None] if ps_keys else []
     return {
@@ -65,6 +67,7 @@ def scenario_summary(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "latency_ms": summary(latencies),
         "latency_success_ms": summary([r["latency_ms"] for r in success]),
         "stage_ms": stage_ms,
+        "outside_stages_ms": summary(outside),
         "plan_simplify_keys": ps_keys,
         "plan_simplify_ms": summary(plan_simplify),
         "duration_s_median": percentile([r["duration_s"] for r in success if r["duration_s"] is not None], 50),
