@@ -47,6 +47,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--plans-per-level", type=int, default=None,
                         help="plans per concurrency level, spread over its clients (default 160; quick 24)")
     parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
+    parser.add_argument("--check-step-rad", type=float, default=0.01,
+                        help="largest joint step between states the checker tests (default 0.01 rad)")
     parser.add_argument("--write-md", action="store_true", help="rewrite RESULTS.md even for --quick")
     parser.add_argument("--no-md", action="store_true", help="never rewrite RESULTS.md")
     parser.add_argument("--out", type=Path, default=None, help="results JSON path")
@@ -83,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     suites = {"mbm", "concurrency", "memory"} if args.suite == "all" else {args.suite}
 
     accel, accel_source = acceleration_limits()
-    options = CheckOptions()
+    options = CheckOptions(max_step_rad=args.check_step_rad)
     results: dict[str, Any] = {
         "command": "python -m bench " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])),
         "started": datetime.now().isoformat(timespec="seconds"),
