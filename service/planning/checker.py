@@ -16,14 +16,20 @@ samples. States are checked in bisection order (middle first), which finds colli
 The narrow interface (``state_valid``, ``motion_valid``, ``first_collision``, ``path_valid``)
 is all the planner, the IK and the gate see. A conservative prefilter (e.g. a sphere tree
 that can prove states free faster than meshes) plugs in through :class:`Prefilter`: states it
-proves free skip the mesh check; everything else is still decided by the meshes.
+proves free skip the mesh check; everything else is still decided by the meshes. A
+:class:`ScanningPrefilter` goes further: it walks whole edges and polylines itself (one
+compiled call per stretch) and names the pairs that may touch at each state it cannot clear;
+the exact check then looks at just those pairs of ``world.geometry`` (a state is free when none
+of them touches, because the prefilter reports every pair that might). A containment hit (one
+body possibly inside another) counts as a collision unless both shapes are solids for coal.
 """
 
 from __future__ import annotations
 
-from functools import cache
-from typing import Protocol
+from functools import cache, cached_property
+from typing import Any, Protocol
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -39,6 +45,33 @@ class Prefilter(Protocol):
 
     def certainly_free(self, q_full: np.ndarray) -> np.ndarray:
         """``q_full``: (N, nq) full model states; returns a bool array of length N."""
+        ...
+
+
+class PrefilterHit(Protocol):
+    q: np.ndarray
+    """(nq,) the state the prefilter cannot clear."""
+    pairs: np.ndarray
+    """(h, 2) world.geometry index pairs that may touch there (every such pair, if ``complete``)."""
+    contained: np.ndarray
+    """(h,) bool: the pair may overlap by containment, invisible to coal on surface meshes."""
+    complete: bool
+    next_position: int
+
+
+class ScanningPrefilter(Prefilter, Protocol):
+    """A prefilter that scans polylines and state batches itself, stopping at each state it cannot clear."""
+
+    scans: bool
+    """False: only ``certainly_free`` is usable (the scans' state coordinates differ from q)."""
+
+    def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
+                           start: int = 0) -> PrefilterHit | None:
+        """Polyline through rows (linear between them, states <= max_step_rad apart per joint):
+        row 0 if ``include_first``, then per segment its end, then its interior middle first."""
+        ...
+
+    def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> PrefilterHit | None:
         ...
 
 
@@ -72,22 +105,52 @@ class Checker:
 
     def __init__(self, kin: Kinematics, world: World, group: Group, q_fixed: np.ndarray,
                  prefilter: Prefilter | None = None) -> None:
+        self._kin = kin
         self.model = kin.model
         self.world = world
         self.group = group
         self.q_fixed = np.array(q_fixed, dtype=float)
         self.prefilter = prefilter
+        self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
         self._data = self.model.createData()
         self._gdata = pin.GeometryData(world.geometry)
-        self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, world.geometry,
-                                                                              self._gdata)
-        self._fast_gdata = pin.GeometryData(world.fast)
-        self._fast_manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, world.fast,
-                                                                                   self._fast_gdata)
-        self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, world.geometry, 1)
-        self._fast_pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, world.fast, 1)
         self.states_checked = 0
-        self.max_point_step_m = max_point_step(kin, world, group) * MAX_JOINT_STEP_RAD
+
+    @cached_property
+    def max_point_step_m(self) -> float:
+        """Largest distance (metres) a collision point moves between two checked states."""
+        return max_point_step(self._kin, self.world, self.group) * MAX_JOINT_STEP_RAD
+
+    # Mesh-only machinery, built on first use (a scanning prefilter rarely needs it).
+    @cached_property
+    def _manager(self) -> Any:
+        return pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, self.world.geometry, self._gdata)
+
+    @cached_property
+    def _fast_manager(self) -> Any:
+        self._fast_gdata = pin.GeometryData(self.world.fast)
+        return pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, self.world.fast, self._fast_gdata)
+
+    @cached_property
+    def _fast_pool(self) -> Any:
+        return pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.world.fast, 1)
+
+    @cached_property
+    def _pair_index(self) -> np.ndarray:
+        """(ngeoms, ngeoms) -> collision pair index of world.geometry, -1 where none."""
+        gm = self.world.geometry
+        table = np.full((gm.ngeoms, gm.ngeoms), -1, np.int64)
+        pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], np.int64).reshape(-1, 2)
+        k = np.arange(len(pairs))
+        table[pairs[:, 0], pairs[:, 1]] = k
+        table[pairs[:, 1], pairs[:, 0]] = k
+        return table
+
+    @cached_property
+    def _solid(self) -> np.ndarray:
+        """Per geometry object: coal treats it as a solid (primitives, hulls), not a surface (BVH meshes)."""
+        return np.array([not isinstance(o.geometry, coal.BVHModelBase)
+                         for o in self.world.geometry.geometryObjects], dtype=bool)
 
     def full(self, q_group: np.ndarray) -> np.ndarray:
         q = self.q_fixed.copy()
@@ -99,14 +162,51 @@ class Checker:
         out[:, self.group.q_index] = qs
         return out
 
+    # -- exact answers ------------------------------------------------------------------------
+    def _mesh_collides(self, q_full: np.ndarray) -> bool:
+        """Every checked pair at one full state (hulls first, meshes where hulls touch)."""
+        if not pin.computeCollisions(self.model, self._data, self._fast_manager, q_full, True):
+            return False
+        return pin.computeCollisions(self.model, self._data, self._manager, q_full, True)
+
+    def _confirms(self, hit: PrefilterHit) -> bool:
+        """Whether a state the prefilter could not clear really collides (exact, on its pairs)."""
+        if not hit.complete:
+            return self._mesh_collides(hit.q)
+        pairs = hit.pairs
+        if hit.contained.any():
+            c = pairs[hit.contained]
+            if not (self._solid[c[:, 0]] & self._solid[c[:, 1]]).all():
+                return True
+        gm, gd = self.world.geometry, self._gdata
+        pin.updateGeometryPlacements(self.model, self._data, gm, gd, hit.q)
+        index = self._pair_index[pairs[:, 0], pairs[:, 1]]
+        for k in index:
+            if k < 0 or pin.computeCollision(gm, gd, int(k)):
+                return True  # k < 0: a pair the world does not list cannot be cleared here
+        return False
+
+    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool) -> bool:
+        scanner = self._scanner
+        position = 0
+        while True:
+            hit = scanner.first_polyline_hit(rows_full, MAX_JOINT_STEP_RAD, include_first, position)
+            if hit is None:
+                return True
+            if self._confirms(hit):
+                return False
+            position = hit.next_position
+
+    # -- the interface ------------------------------------------------------------------------
     def state_valid(self, q_group: np.ndarray) -> bool:
         self.states_checked += 1
         q = self.full(np.asarray(q_group, dtype=float))
+        if self._scanner is not None:
+            hit = self._scanner.first_state_hit(q[None, :])
+            return hit is None or not self._confirms(hit)
         if self.prefilter is not None and self.prefilter.certainly_free(q[None, :])[0]:
             return True
-        if not pin.computeCollisions(self.model, self._data, self._fast_manager, q, True):
-            return True
-        return not pin.computeCollisions(self.model, self._data, self._manager, q, True)
+        return not self._mesh_collides(q)
 
     def states_valid(self, qs_group: np.ndarray) -> bool:
         """Whether all states (rows) are free; stops at the first collision, in row order."""
@@ -114,6 +214,15 @@ class Checker:
             return True
         self.states_checked += len(qs_group)
         q = self._full_batch(np.asarray(qs_group, dtype=float))
+        if self._scanner is not None:
+            position = 0
+            while True:
+                hit = self._scanner.first_state_hit(q, position)
+                if hit is None:
+                    return True
+                if self._confirms(hit):
+                    return False
+                position = hit.next_position
         if self.prefilter is not None:
             q = q[~self.prefilter.certainly_free(q)]
             if len(q) == 0:
@@ -135,11 +244,19 @@ class Checker:
 
     def motion_valid(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked)."""
-        return self.states_valid(edge_states(np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)))
+        qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+        if self._scanner is not None:
+            rows = np.stack([self.q_fixed, self.q_fixed])
+            rows[0, self.group.q_index] = qa
+            rows[1, self.group.q_index] = qb
+            return self._polyline_valid(rows, False)
+        return self.states_valid(edge_states(qa, qb))
 
     def path_valid(self, path: np.ndarray) -> bool:
         """Every straight segment between consecutive rows, and the first row."""
         path = np.asarray(path, dtype=float)
+        if self._scanner is not None:
+            return self._polyline_valid(self._full_batch(path), True)
         parts = [path[:1]] + [edge_states(path[i], path[i + 1]) for i in range(len(path) - 1)]
         return self.states_valid(np.concatenate(parts))
 

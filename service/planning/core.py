@@ -363,9 +363,24 @@ def load(spec: RobotSpec) -> Core:
     from .robots import resolve
 
     kin = load_kinematics(resolve(spec))
-    core = Core(kin, load_robot_geometry(kin))
+    robot = load_robot_geometry(kin)
+    core = Core(kin, robot, prefilter_factory=_sphere_prefilter_factory(kin, robot))
     _warm_up(kin)
     return core
+
+
+def _sphere_prefilter_factory(kin: Kinematics, robot: RobotGeometry) -> Any:
+    """The sphere-tree prefilter, compiled and with the robot's trees loaded (or built and
+    cached on disk) now, so no plan pays for either; None when it cannot model this robot."""
+    from ..scenes import SceneSnapshot
+    from .spheres import SpherePrefilterFactory, warm_up
+
+    warm_up()
+    factory = SpherePrefilterFactory()
+    empty = build_world(kin, robot, SceneSnapshot("", 0), kin.home)
+    if factory(kin, empty) is None:
+        return None
+    return factory
 
 
 def _warm_up(kin: Kinematics) -> None:

@@ -9,12 +9,14 @@ built once per factory (disk-cached); attached objects' trees per scene (memory-
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .checker import SphereChecker
+from . import flat
+from .checker import HIT_INSIDE, HIT_OBSTACLE, HIT_SELF_INSIDE, SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -23,8 +25,30 @@ from .surfaces import UnsupportedGeometry
 from .tree import TreeParams
 
 
+@dataclass(frozen=True, slots=True)
+class SphereHit:
+    """The first state whose spheres hit, in a scan: what the exact check must decide."""
+
+    q: np.ndarray
+    """float64[nq]: the (Pinocchio) state."""
+    pairs: np.ndarray
+    """int64[h, 2]: world.geometry index pairs (moving body first) whose spheres meet there."""
+    contained: np.ndarray
+    """bool[h]: the hit is a containment (one body may sit inside the other, untouched by its
+    surface): only shapes coal treats as solids can clear it."""
+    complete: bool
+    """False when more pairs hit than the buffer holds: every pair must be checked."""
+    next_position: int
+    """Where to resume the scan (polyline position, or state index) after this state."""
+
+
 class SpherePrefilter:
-    """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans."""
+    """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans.
+
+    ``first_polyline_hit`` / ``first_state_hit`` let the core confirm hits one state at a
+    time with the exact check, on just the pairs that hit (``scans`` is False when states
+    need a conversion -- continuous joints -- and then only ``certainly_free`` is offered).
+    """
 
     def __init__(self, checker: SphereChecker, body_geometry: np.ndarray, obstacle_geometry: np.ndarray) -> None:
         self.checker = checker
@@ -34,6 +58,44 @@ class SpherePrefilter:
         """int64[K]: world.geometry index of each obstacle."""
         joints = checker.robot.joints
         self._convert = bool(joints.continuous.any())
+        self.scans = not self._convert
+        self._hit_q = np.empty((1, checker.nv))
+
+    def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int) -> SphereHit:
+        kind, a, b = rows[:, 0], rows[:, 1], rows[:, 2]
+        on_obstacle = (kind == HIT_OBSTACLE) | (kind == HIT_INSIDE)
+        other = np.empty(len(rows), np.int64)
+        other[on_obstacle] = self.obstacle_geometry[b[on_obstacle]]
+        other[~on_obstacle] = self.body_geometry[b[~on_obstacle]]
+        pairs = np.stack([self.body_geometry[a], other], axis=1)
+        contained = (kind == HIT_INSIDE) | (kind == HIT_SELF_INSIDE)
+        return SphereHit(q, pairs, contained, len(rows) < len(self.checker._hits), next_position)
+
+    def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
+                           start: int = 0) -> SphereHit | None:
+        """Scans the polyline through ``rows_q[m, nq]`` (order and step as
+        :meth:`SphereChecker.scan`) from position ``start``; None when the rest is certainly free."""
+        c = self.checker
+        w = np.ascontiguousarray(rows_q, np.float64)
+        nxt, n_states, n_rows, _total, _pos, _row_state = flat.scan_polyline_flat(
+            *c._flat, w, float(max_step_rad), include_first, start, 1, False, self._hit_q, c._hits)
+        if n_states == 0:
+            return None
+        return self._hit(self._hit_q[0].copy(), c._hits[:n_rows].copy(), int(nxt))
+
+    def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:
+        """The first of the states ``q_full[start:]`` (independent, no interpolation) whose
+        spheres hit; ``next_position`` is the index after it. None when all are certainly free."""
+        c = self.checker
+        q = np.ascontiguousarray(q_full[start:], np.float64)
+        if len(q) == 0:
+            return None
+        flags, _hit_state, n = flat.check_states_flat(*c._flat, q, False, True, c._hits)
+        hit = np.flatnonzero(flags)
+        if len(hit) == 0:
+            return None
+        i = int(hit[0])
+        return self._hit(q[i].copy(), c._hits[:n].copy(), start + i + 1)
 
     def dofs(self, q_full: np.ndarray) -> np.ndarray:
         q = np.asarray(q_full, np.float64)
