@@ -46,6 +46,18 @@ class RobotGeometry:
     """Geometry object index pairs checked for self-collision."""
     disabled_links: frozenset[frozenset[str]]
     """Link pairs never checked against each other."""
+    base: pin.GeometryModel | None = None
+    """The link meshes then their hulls (no pairs): what every scene's geometry starts from."""
+
+    def __post_init__(self) -> None:
+        if self.base is None:
+            base = pin.GeometryModel()
+            for o in self.geometry.geometryObjects:
+                base.addGeometryObject(o.copy())
+            for k, o in enumerate(self.geometry.geometryObjects):
+                base.addGeometryObject(pin.GeometryObject(o.name + "_hull", o.parentJoint, o.parentFrame,
+                                                          o.placement, self.hulls[k]))
+            self.base = base
 
 
 def cache_dir() -> Path:

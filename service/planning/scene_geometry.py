@@ -20,6 +20,7 @@ state (MoveIt does the same when an object is added).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -32,21 +33,34 @@ from .model import Kinematics, body_frame_id
 from .robot_geometry import RobotGeometry
 
 
-@dataclass(slots=True)
+@dataclass
 class World:
     """Built geometry of one scene (at one version), ready for collision queries."""
 
     geometry: pin.GeometryModel
     """Exact answers: link meshes for self pairs, hulls against the world."""
-    fast: pin.GeometryModel
-    """Same bodies, hulls for the self pairs too: a free answer here is free in ``geometry``."""
     names: list[str]
     """Per geometry object: the link or object name reported in collision details."""
     robot_bodies: int
     """Objects before this index are robot meshes (self pairs); hulls follow them."""
-    pair_names: list[tuple[str, str]]
-    """Per collision pair: the two body names."""
     has_world: bool
+
+    @cached_property
+    def fast(self) -> pin.GeometryModel:
+        """Same bodies, hulls for the self pairs too: a free answer here is free in ``geometry``."""
+        n = self.robot_bodies
+        fast = pin.GeometryModel()
+        for o in self.geometry.geometryObjects:
+            fast.addGeometryObject(o)
+        for p in self.geometry.collisionPairs:
+            i, j = int(p.first), int(p.second)
+            fast.addCollisionPair(pin.CollisionPair(i + n if i < n else i, j + n if j < n else j))
+        return fast
+
+    @cached_property
+    def pair_names(self) -> list[tuple[str, str]]:
+        """Per collision pair: the two body names."""
+        return [(self.names[int(p.first)], self.names[int(p.second)]) for p in self.geometry.collisionPairs]
 
 
 def to_se3(pose: Pose) -> pin.SE3:
@@ -107,14 +121,8 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             return pin.SE3.Identity()
         return data.oMf[body_frame_id(model, frame_id)]
 
-    gm = pin.GeometryModel()
-    names: list[str] = []
+    gm = pin.GeometryModel(robot.base)  # copies the objects (sharing their shapes), not the shapes
     n = robot.geometry.ngeoms
-    for o in robot.geometry.geometryObjects:
-        gm.addGeometryObject(o.copy())
-    for k, o in enumerate(robot.geometry.geometryObjects):
-        hull = pin.GeometryObject(o.name + "_hull", o.parentJoint, o.parentFrame, o.placement, robot.hulls[k])
-        gm.addGeometryObject(hull)
     names = list(robot.link_of) + list(robot.link_of)
 
     world_ids: list[int] = []
@@ -146,29 +154,24 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             attached_ids.append((idx, att.link_name, frozenset(att.touch_links) | {att.link_name}))
             names.append(obj.id)
 
-    allowed = {frozenset(p) for p in scene.allowed_collisions}
-    fast = pin.GeometryModel()
-    for o in gm.geometryObjects:
-        fast.addGeometryObject(o)
-    pair_names: list[tuple[str, str]] = []
-
-    def add(i: int, j: int, fast_i: int | None = None, fast_j: int | None = None) -> None:
-        a, b = names[i], names[j]
-        if frozenset((a, b)) in allowed or a == b:
-            return
-        gm.addCollisionPair(pin.CollisionPair(i, j))
-        fast.addCollisionPair(pin.CollisionPair(i if fast_i is None else fast_i, j if fast_j is None else fast_j))
-        pair_names.append((a, b))
-
+    # Which pairs are checked, as one boolean matrix (one call instead of one per pair).
+    active = np.zeros((gm.ngeoms, gm.ngeoms), dtype=bool)
     for i, j in robot.self_pairs:
-        add(i, j, n + i, n + j)
-    for w in world_ids:
-        for k in range(n):
-            add(n + k, w)
+        active[i, j] = True
+    world = np.array(world_ids, dtype=np.int64)
+    active[n:2 * n, world] = True
     for idx, _link, skip in attached_ids:
-        for w in world_ids:
-            add(idx, w)
-        for k in range(n):
-            if robot.link_of[k] not in skip:
-                add(idx, k, None, n + k)
-    return World(gm, fast, names, n, pair_names, bool(world_ids or attached_ids))
+        active[idx, world] = True
+        meshes = [k for k in range(n) if robot.link_of[k] not in skip]
+        active[idx, meshes] = True
+    # Never a body against a body of the same name, nor a pair the scene allows.
+    name_id = {name: k for k, name in enumerate(dict.fromkeys(names))}
+    ids = np.array([name_id[x] for x in names], dtype=np.int64)
+    active &= ids[:, None] != ids[None, :]
+    for a, b in scene.allowed_collisions:
+        if a in name_id and b in name_id:
+            ia, ib = name_id[a], name_id[b]
+            active &= ~(((ids[:, None] == ia) & (ids[None, :] == ib)) | ((ids[:, None] == ib) & (ids[None, :] == ia)))
+    active |= active.T
+    gm.setCollisionPairs(active, True)
+    return World(gm, names, n, bool(world_ids or attached_ids))

@@ -80,7 +80,10 @@ class SphereChecker:
         allowed: Sequence[tuple[int, int]] = (),
         pair_tables: Sequence[PairTable] = (),
         max_hits: int = 256,
+        robot_part: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        """``robot_part``: :meth:`robot_part` of a checker with the same robot, self pairs and
+        tables (it only depends on those), to skip packing them again."""
         self.robot = robot
         j = robot.joints
         self._r = k.PackedRobot(
@@ -93,7 +96,10 @@ class SphereChecker:
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= robot.n_bodies):
             raise ValueError(f"self pair body index out of range 0..{robot.n_bodies - 1}")
         self._pairs = np.ascontiguousarray(pairs)
-        self._tables = pack_tables(pair_tables, self._pairs, robot.geometry_index)
+        if robot_part is None:
+            tables = pack_tables(pair_tables, self._pairs, robot.geometry_index)
+            robot_part = flat.pack(flat.robot_part_arrays(self._r, tables, self._pairs))
+        self.robot_part = robot_part
         self._o = pack_obstacles(obstacles)
         self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
         for o, b in allowed:
@@ -103,8 +109,7 @@ class SphereChecker:
         self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))
         self._hits = np.zeros((max_hits, 3), np.int64)
         # one set of buffers for all kernel calls: a few arguments keep numba's dispatch cheap
-        self._flat = flat.pack(flat.robot_arrays(self._r) + flat.obstacle_arrays(self._o)
-                               + flat.table_arrays(self._tables) + [self._mask, self._active, self._pairs])
+        self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active))
         self.nv = j.nv
 
     def _dofs(self, q: np.ndarray) -> np.ndarray:

@@ -1,9 +1,11 @@
-"""Everything a kernel call needs, in four arrays.
+"""Everything a kernel call needs, in eight arrays.
 
 A numba call unboxes every argument: with ~35 arrays (robot, obstacles, tables) that cost
 ~18 us per call, more than checking a state. So the Python side packs all of them into one
 float64, one int64 and one uint8 buffer plus a layout table, and the compiled entry points
-rebuild the namedtuples from views (free inside numba): a call then costs a few us.
+rebuild the namedtuples from views (free inside numba): a call then costs a few us. There are
+two such sets: the robot part (trees, distance tables, self pairs; ~2 MB, packed once per set
+of moving bodies and reused across scenes) and the scene part (obstacles, allowed pairs).
 """
 
 from __future__ import annotations
@@ -72,35 +74,44 @@ def _v3(buf, layout, k):
 
 
 @nb.njit(cache=True)
-def unpack(f, i, u, layout):
-    """(robot, obstacles, tables, mask, active, pairs) views; order as in SphereChecker."""
+def unpack(f, i, u, layout, sf, si, su, slayout):
+    """(robot, obstacles, tables, mask, active, pairs) views from the robot part (robot arrays,
+    tables, self pairs: see :func:`robot_part_arrays`) and the scene part (obstacles, mask, active)."""
     rb = PackedRobot(_v1(i, layout, 0), _v1(i, layout, 1), _v2(f, layout, 2), _v3(f, layout, 3),
                      _v1(i, layout, 4), _v1(i, layout, 5), _v3(f, layout, 6), _v1(i, layout, 7),
                      _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
                      _v2(f, layout, 12), _v1(f, layout, 13), _v2(i, layout, 14), _v1(i, layout, 15),
                      _v1(u, layout, 16), _v2(f, layout, 17))
     k = 18
-    ob = PackedObstacles(_v1(i, layout, k), _v2(f, layout, k + 1), _v3(f, layout, k + 2), _v2(f, layout, k + 3),
-                         _v1(i, layout, k + 4), _v2(f, layout, k + 5), _v1(i, layout, k + 6), _v1(i, layout, k + 7),
-                         _v2(f, layout, k + 8), _v1(f, layout, k + 9), _v1(i, layout, k + 10)[0])
-    k = 29
     tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
                       _v2(i, layout, k + 4), _v1(f, layout, k + 5))
-    mask = _v2(u, layout, 35)
-    active = _v1(u, layout, 36)
-    pairs = _v2(i, layout, 37)
+    pairs = _v2(i, layout, 24)
+    ob = PackedObstacles(_v1(si, slayout, 0), _v2(sf, slayout, 1), _v3(sf, slayout, 2), _v2(sf, slayout, 3),
+                         _v1(si, slayout, 4), _v2(sf, slayout, 5), _v1(si, slayout, 6), _v1(si, slayout, 7),
+                         _v2(sf, slayout, 8), _v1(sf, slayout, 9), _v1(si, slayout, 10)[0])
+    mask = _v2(su, slayout, 11)
+    active = _v1(su, slayout, 12)
     return rb, ob, tb, mask, active, pairs
 
 
+def robot_part_arrays(r: PackedRobot, t: PackedTables, pairs: np.ndarray) -> list[np.ndarray]:
+    """What stays the same across scenes with the same moving bodies and self pairs."""
+    return robot_arrays(r) + table_arrays(t) + [pairs]
+
+
+def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray) -> list[np.ndarray]:
+    return obstacle_arrays(o) + [mask, active]
+
+
 @nb.njit(cache=True)
-def check_states_flat(f, i, u, layout, dofs, first_only, stop_at_first_state, hits):
-    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout)
+def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, stop_at_first_state, hits):
+    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits)
 
 
 @nb.njit(cache=True)
-def scan_polyline_flat(f, i, u, layout, waypoints, max_step, include_first, start, max_hit_states, first_only,
-                       hit_q, hits):
-    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout)
+def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step, include_first, start,
+                       max_hit_states, first_only, hit_q, hits):
+    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
                          max_hit_states, first_only, hit_q, hits)

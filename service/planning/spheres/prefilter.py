@@ -130,6 +130,7 @@ class SpherePrefilterFactory:
         """Grid step of the self-pair distance tables (None: no tables, spheres only)."""
         self._robot_trees: dict[tuple[int, str], BodyTree] = {}
         self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
+        self._robot_parts: dict[tuple, tuple[Any, tuple[np.ndarray, ...]]] = {}
         self.last_error: str | None = None
         """Why the last call returned None."""
 
@@ -177,8 +178,6 @@ class SpherePrefilterFactory:
         body_of = {g: k for k, g in enumerate(bodies)}
         obstacle_ids = sorted({i for p in pairs for i in p if i not in moving})
         obstacle_of = {g: k for k, g in enumerate(obstacle_ids)}
-        trees = [self._tree(g, objects[g], g < n_robot) for g in bodies]
-        robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params)
         obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
                                      for g in obstacle_ids]
         self_pairs, checked = [], set()
@@ -189,6 +188,19 @@ class SpherePrefilterFactory:
                 b, o = (i, j) if i in moving else (j, i)
                 checked.add((obstacle_of[o], body_of[b]))
         allowed = [(o, b) for o in range(len(obstacle_ids)) for b in range(len(bodies)) if (o, b) not in checked]
-        tables = self._pair_tables(model, geometry, n_meshes, pairs)
-        checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
+        # Robot-only bodies are the same GeometryObjects in every scene: reuse their packing.
+        key = (id(model), tuple(bodies), tuple(self_pairs)) if bodies[-1] < n_robot else None
+        cached = self._robot_parts.get(key) if key else None
+        if cached is not None:
+            robot, part = cached
+            checker = SphereChecker(robot, self_pairs, obstacles, allowed, robot_part=part)
+        else:
+            trees = [self._tree(g, objects[g], g < n_robot) for g in bodies]
+            robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params)
+            tables = self._pair_tables(model, geometry, n_meshes, pairs)
+            checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
+            if key:
+                self._robot_parts[key] = (robot, checker.robot_part)
+                while len(self._robot_parts) > 8:
+                    self._robot_parts.pop(next(iter(self._robot_parts)))
         return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64))
