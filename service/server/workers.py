@@ -22,7 +22,6 @@ import multiprocessing
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from multiprocessing.reduction import ForkingPickler
 from typing import Any
@@ -31,6 +30,7 @@ from plansidecar.protocol import ErrorCode, PlanStatus, error_reply, plan_failur
 
 from ..planning.api import PlanJob, RobotInfo, RobotSpec
 from . import worker_main
+from .channel import WorkerChannel
 
 logger = logging.getLogger("plansidecar.workers")
 
@@ -93,7 +93,7 @@ class _Ticket:
 class _Worker:
     index: int
     process: BaseProcess
-    conn: Connection
+    channel: WorkerChannel | None = None
     open: bool = True
     """False once the pipe is closed: nothing more is read from this worker."""
     ready: bool = False
@@ -173,7 +173,7 @@ class WorkerPool:
         for w in workers:
             if w.open:
                 try:
-                    w.conn.send(("stop",))
+                    w.channel.send(("stop",))
                 except (OSError, ValueError):
                     pass
         deadline = time.monotonic() + timeout_s
@@ -240,10 +240,13 @@ class WorkerPool:
                 ticket.settle(PoolResult(error_reply(ErrorCode.INTERNAL_ERROR, "job_not_sendable")))
                 continue
             try:
-                worker.conn.send_bytes(data)
+                worker.channel.send_bytes(data)
             except (OSError, ValueError):
                 self._queue.appendleft(ticket)  # never reached the worker; another one takes it
                 self._retire(worker, "pipe broke on send")
+                continue
+            if not worker.open:  # the write found the pipe broken
+                self._queue.appendleft(ticket)
                 continue
             worker.ticket = ticket
             ticket.worker = worker.index
@@ -269,19 +272,13 @@ class WorkerPool:
             name=f"plansidecar-worker-{index}", daemon=True)
         process.start()
         child_conn.close()  # else the pipe never reports EOF when the worker dies
-        worker = _Worker(index, process, parent_conn)
-        self._workers[index] = worker
+        worker = _Worker(index, process)
         loop = asyncio.get_running_loop()
-        loop.add_reader(parent_conn.fileno(), self._on_readable, worker)
+        worker.channel = WorkerChannel(parent_conn, loop, lambda message: self._on_message(worker, message),
+                                       lambda reason: self._retire(worker, reason))
+        self._workers[index] = worker
         loop.add_reader(process.sentinel, self._on_exit, worker)
         logger.debug("worker %d started pid=%s", index, process.pid)
-
-    def _on_readable(self, worker: _Worker) -> None:
-        try:
-            while worker.open and worker.conn.poll():
-                self._on_message(worker, worker.conn.recv())
-        except (EOFError, OSError):
-            self._retire(worker, "pipe closed")
 
     def _on_message(self, worker: _Worker, message: tuple[Any, ...]) -> None:
         kind = message[0]
@@ -313,7 +310,7 @@ class WorkerPool:
         loop = asyncio.get_running_loop()
         loop.remove_reader(worker.process.sentinel)
         if worker.open:
-            self._on_readable(worker)  # an answer sent just before exiting is still delivered
+            worker.channel.drain()  # an answer sent just before exiting is still delivered
         worker.process.join(timeout=1.0)
         self._retire(worker, f"exited with code {worker.process.exitcode}")
 
@@ -324,8 +321,7 @@ class WorkerPool:
         worker.open = False
         worker.ready = False
         loop = asyncio.get_running_loop()
-        loop.remove_reader(worker.conn.fileno())
-        worker.conn.close()
+        worker.channel.close()
         if worker.process.is_alive():
             worker.process.kill()  # a worker we stop reading from is of no use; reaped via its sentinel
         ticket, worker.ticket = worker.ticket, None
