@@ -97,6 +97,27 @@ def memory_lines(results: dict[str, Any]) -> list[str]:
             ""]
 
 
+def failure_lines(results: dict[str, Any], limit: int = 25) -> list[str]:
+    """Which problems our planners failed or returned unsafe, so each can be replayed."""
+    lines: list[str] = []
+    for planner in ("plansidecar", "core-in-process"):
+        bad = []
+        for r in results.get("records", {}).get(planner, []):
+            if not r["success"]:
+                bad.append(f"`{r['id']}` {str(r['status'])[:90]}")
+            elif not r["safe"]:
+                first = (r["verdict"] or {}).get("violations", [{}])[0]
+                bad.append(f"`{r['id']}` unsafe: {first.get('kind')} {first.get('detail', '')[:80]}"
+                           + (f" {first['joint']}" if first.get("joint") else "")
+                           + (f" {'/'.join(first['pair'])}" if first.get("pair") else ""))
+        if bad:
+            shown = bad[:limit]
+            lines += [f"{PLANNER_LABELS[planner]}: {len(bad)} failed or unsafe" +
+                      (f" (first {limit})" if len(bad) > limit else "") + ":", ""]
+            lines += [f"- {b}" for b in shown] + [""]
+    return lines
+
+
 def targets_table(results: dict[str, Any]) -> list[str]:
     lines = ["| target (issue 5) | measured | pass |", "|---|---|---|"]
     for t in results.get("targets", []):
@@ -137,6 +158,9 @@ def generated(results: dict[str, Any], json_path: Path) -> str:
                   "trajectories that fail it. Warm-up plans (first 4 problems, not recorded) precede "
                   "each planner's run.", ""]
         lines += mbm_table(results) + [""] + stage_table(results) + ratio_table(results)
+        failures = failure_lines(results)
+        if failures:
+            lines += ["Problems to replay (`python -m bench` records hold the unsafe trajectories):", ""] + failures
     lines += concurrency_table(results) + memory_lines(results)
     lines += ["### How trajectories are judged", "",
               f"bench/verify.py, independent of plansidecar.service: Pinocchio + coal on the URDF's collision "
