@@ -45,8 +45,13 @@ class _EdgeValidator(ob.MotionValidator):
         super().__init__(si)
         self._checker = checker
         self._dof = dof
+        self.deadline = float("inf")
+        """perf_counter() after which every motion is refused: a time slice for OMPL calls that
+        take no time limit (the simplifier); refusing is always safe, it only keeps a path longer."""
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+        if time.perf_counter() > self.deadline:
+            return False
         n = self._dof
         a = np.fromiter((s1[i] for i in range(n)), dtype=float, count=n)
         b = np.fromiter((s2[i] for i in range(n)), dtype=float, count=n)
@@ -132,7 +137,9 @@ class OmplProblem:
         return PlanResult(path, "exact", plan_s)
 
     def simplify(self, path: np.ndarray, time_s: float) -> np.ndarray:
-        """reduceVertices then ropeShortcutPath (cheaper than simplifyMax for ~5 % longer paths)."""
+        """reduceVertices, ropeShortcutPath, reduceVertices (cheaper than simplifyMax for ~5 %
+        longer paths), all within ``time_s``: past it every shortcut is refused, so the path
+        returned is the best found so far (each step only ever replaces checked segments)."""
         if len(path) <= 2 or time_s <= 0:
             return path
         geo = og.PathGeometric(self.si)
@@ -140,11 +147,15 @@ class OmplProblem:
             geo.append(self._state(q))
         simplifier = og.PathSimplifier(self.si)
         deadline = time.perf_counter() + time_s
-        simplifier.reduceVertices(geo)
-        if time.perf_counter() < deadline:
-            simplifier.ropeShortcutPath(geo)
-        if time.perf_counter() < deadline:
+        self._validator.deadline = deadline
+        try:
             simplifier.reduceVertices(geo)
+            if time.perf_counter() < deadline:
+                simplifier.ropeShortcutPath(geo)
+            if time.perf_counter() < deadline:
+                simplifier.reduceVertices(geo)
+        finally:
+            self._validator.deadline = float("inf")
         out = self._to_array(geo)
         out[0], out[-1] = path[0], path[-1]
         return out
