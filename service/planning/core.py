@@ -44,8 +44,9 @@ IK_TIME_SHARE = 0.3
 """Part of the plan's time budget IK may use."""
 START_TOLERANCE_RAD = 1e-3
 """A start this close outside a joint limit is clamped onto it (encoders read slightly past limits)."""
-SIMPLIFY_TIME_S = float(os.environ.get("PLANSIDECAR_SIMPLIFY_TIME_S", "0.004"))
-"""Time slice of the path simplifier (shorter paths vs latency; the result only gets better with more)."""
+SIMPLIFY_BUDGET_RAD = float(os.environ.get("PLANSIDECAR_SIMPLIFY_BUDGET_RAD", "20"))
+"""Work slice of the path simplifier: the motions it may check add up to this (largest joint
+change of each, radians; ~1 ms per 5 rad here). Shorter paths vs latency."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -203,7 +204,7 @@ class Core:
                 raise PlanFailed(PlanStatus.TIMED_OUT, f"{req.planner_id} found no path in {remaining * 0.8:.3f} s")
             raise PlanFailed(PlanStatus.PLANNING_FAILED, f"{req.planner_id} found no path")
         t = time.perf_counter()
-        path = problem.simplify(result.path, min(SIMPLIFY_TIME_S, max(0.0, (deadline - t) * 0.5)))
+        path = problem.simplify(result.path, max(0.0, (deadline - t) * 0.5), SIMPLIFY_BUDGET_RAD)
         timer.add("simplify_s", time.perf_counter() - t)
         return path, problem
 

@@ -45,16 +45,21 @@ class _EdgeValidator(ob.MotionValidator):
         super().__init__(si)
         self._checker = checker
         self._dof = dof
+        self.budget_rad = float("inf")
         self.deadline = float("inf")
-        """perf_counter() after which every motion is refused: a time slice for OMPL calls that
-        take no time limit (the simplifier); refusing is always safe, it only keeps a path longer."""
+        """Once the motions checked add up to ``budget_rad`` (largest joint change of each), or
+        perf_counter() passes ``deadline``, every motion is refused: a slice of work for OMPL
+        calls that take no time limit (the simplifier). Refusing is always safe, it only keeps
+        a path longer; the work budget keeps results reproducible, the deadline bounds time."""
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        if time.perf_counter() > self.deadline:
-            return False
         n = self._dof
         a = np.fromiter((s1[i] for i in range(n)), dtype=float, count=n)
         b = np.fromiter((s2[i] for i in range(n)), dtype=float, count=n)
+        if self.budget_rad != float("inf"):
+            self.budget_rad -= float(np.max(np.abs(b - a)))
+            if self.budget_rad < 0 or time.perf_counter() > self.deadline:
+                return False
         return self._checker.motion_valid(a, b)
 
 
@@ -136,10 +141,11 @@ class OmplProblem:
             path[-1] = end
         return PlanResult(path, "exact", plan_s)
 
-    def simplify(self, path: np.ndarray, time_s: float) -> np.ndarray:
+    def simplify(self, path: np.ndarray, time_s: float, budget_rad: float = float("inf")) -> np.ndarray:
         """reduceVertices, ropeShortcutPath, reduceVertices (cheaper than simplifyMax for ~5 %
-        longer paths), all within ``time_s``: past it every shortcut is refused, so the path
-        returned is the best found so far (each step only ever replaces checked segments)."""
+        longer paths), within ``time_s`` and ``budget_rad`` of checked motion (see
+        _EdgeValidator): past either every shortcut is refused, so the path returned is the best
+        found so far (each step only ever replaces checked segments)."""
         if len(path) <= 2 or time_s <= 0:
             return path
         geo = og.PathGeometric(self.si)
@@ -148,6 +154,7 @@ class OmplProblem:
         simplifier = og.PathSimplifier(self.si)
         deadline = time.perf_counter() + time_s
         self._validator.deadline = deadline
+        self._validator.budget_rad = budget_rad
         try:
             simplifier.reduceVertices(geo)
             if time.perf_counter() < deadline:
@@ -155,7 +162,7 @@ class OmplProblem:
             if time.perf_counter() < deadline:
                 simplifier.reduceVertices(geo)
         finally:
-            self._validator.deadline = float("inf")
+            self._validator.deadline = self._validator.budget_rad = float("inf")
         out = self._to_array(geo)
         out[0], out[-1] = path[0], path[-1]
         return out
