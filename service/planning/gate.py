@@ -21,9 +21,9 @@ import numpy as np
 from .checker import Checker
 
 POSITION_TOLERANCE_RAD = 1e-9
-VELOCITY_TOLERANCE = 0.01
+VELOCITY_TOLERANCE = 0.001
 """Finite differences of an exact trajectory under its limits can exceed them by sampling alone."""
-ACCELERATION_TOLERANCE = 0.05
+ACCELERATION_TOLERANCE = 0.02
 
 
 def limit_violation(times: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray,

@@ -2,8 +2,8 @@
 
 Two ways to give a path of waypoints a timing:
 
-- :func:`toppra_spline`: a cubic spline through the waypoints, timed by TOPP-RA under joint
-  velocity and acceleration limits (time-optimal, smooth, but the spline may leave the
+- :func:`toppra_spline`: a cubic spline through the waypoints, timed by TOPP-RA (compiled,
+  :mod:`.topp`) under joint velocity and acceleration limits (time-optimal, smooth, but the spline may leave the
   straight segments the planner checked -- the gate re-checks it);
 - :func:`stop_at_corners`: the polyline itself, each straight segment a synchronized
   rest-to-rest trapezoidal profile (never leaves the checked segments; slower).
@@ -21,6 +21,9 @@ import numpy as np
 
 TOPPRA_GRIDPOINTS = 50
 """Fixed TOPP-RA grid (its automatic choice is ~130 points and ~2.5x slower; < 50 breaks limits)."""
+TOPP_MIN_GRIDPOINTS = 100
+TOPP_GRIDPOINTS_PER_SEGMENT = 20
+TOPP_MAX_GRIDPOINTS = 1000
 TOPPRA_LIMIT_MARGIN = 0.97
 """Fraction of the (scaled) velocity and acceleration limits TOPP-RA plans against."""
 
@@ -49,8 +52,10 @@ def densify(waypoints: np.ndarray, factor: int) -> np.ndarray:
     return np.concatenate(out)
 
 
-def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[Trajectory, float]:
-    """A TOPP-RA-timed cubic spline through ``waypoints``: (position function, duration s)."""
+def toppra_package_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[Trajectory, float]:
+    """A cubic spline through ``waypoints`` timed by the ``toppra`` package on TOPPRA_GRIDPOINTS
+    (the reference :func:`toppra_spline` is checked against; ~2 ms, and its accelerations
+    overshoot by up to ~10 % between its 50 gridpoints)."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
@@ -71,6 +76,53 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> 
     if not np.isfinite(duration) or duration <= 0:
         raise TimingError(f"TOPP-RA returned a duration of {duration}")
     return (lambda t: np.asarray(traj(np.clip(t, 0.0, duration)), dtype=float)), duration
+
+
+def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+                  gridpoints: int | None = None) -> tuple[Trajectory, float]:
+    """A TOPP-RA-timed cubic spline through ``waypoints``: (position function, duration s).
+
+    The spline of :func:`toppra_package_spline` (not-a-knot, chord-length parameter), timed by
+    the compiled TOPP-RA of :mod:`.topp` on ``gridpoints`` (default :func:`topp_gridpoints`):
+    ~0.5 ms, durations within ~1 % of the package's, accelerations within ~2 % of the limits."""
+    from scipy.interpolate import CubicSpline
+
+    from .topp import topp
+
+    if len(waypoints) == 2:
+        waypoints = densify(waypoints, 2)
+    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    if np.any(seg <= 1e-12):
+        raise TimingError("the path repeats a waypoint")
+    ss = np.concatenate([[0.0], np.cumsum(seg)])
+    ss /= ss[-1]
+    spline = CubicSpline(ss, waypoints, bc_type="not-a-knot")
+    grid = np.linspace(0.0, 1.0, gridpoints or topp_gridpoints(len(waypoints)))
+    x, u, ok = topp(grid, spline(grid, 1), spline(grid, 2), np.asarray(vmax, float), np.asarray(amax, float))
+    if not ok:
+        raise TimingError("TOPP-RA found no feasible timing")
+    speed = np.sqrt(x)
+    both = speed[:-1] + speed[1:]
+    if np.any(both <= 0):
+        raise TimingError("TOPP-RA stops inside the path")
+    t_grid = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(grid) / both)])
+    duration = float(t_grid[-1])
+    if not np.isfinite(duration) or duration <= 0:
+        raise TimingError(f"TOPP-RA returned a duration of {duration}")
+
+    def position(t: np.ndarray) -> np.ndarray:
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, duration)
+        i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(u) - 1)
+        tau = t - t_grid[i]
+        s_t = np.clip(grid[i] + speed[i] * tau + 0.5 * u[i] * tau * tau, grid[i], grid[i + 1])
+        return np.asarray(spline(s_t), dtype=float)
+
+    return position, duration
+
+
+def topp_gridpoints(n_waypoints: int) -> int:
+    """Grid of the compiled TOPP-RA: fine enough that q' and q'' barely change between points."""
+    return int(min(TOPP_MAX_GRIDPOINTS, max(TOPP_MIN_GRIDPOINTS, TOPP_GRIDPOINTS_PER_SEGMENT * (n_waypoints - 1))))
 
 
 def _segment_profile(length: float, v: float, a: float) -> tuple[float, float, float]:
