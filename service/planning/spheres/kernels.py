@@ -61,7 +61,7 @@ def _segment_dist2(px, pz, ax, az, bx, bz):
     return ex * ex + ez * ez
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def primitive_hit(kind, dims, rot, pos, k, p, r):
     """Whether the ball (p, r) meets solid primitive k (exact distance point -> solid)."""
     wx, wy, wz = p[0] - pos[k, 0], p[1] - pos[k, 1], p[2] - pos[k, 2]
@@ -96,7 +96,7 @@ def primitive_hit(kind, dims, rot, pos, k, p, r):
     return True  # unknown kind: never claim "clear"
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _in_grid(rb, b, rot, pos, p):
     """Whether world point p falls in a marked cell of body b's containment grid."""
     wx, wy, wz = p[0] - pos[b, 0], p[1] - pos[b, 1], p[2] - pos[b, 2]
@@ -113,7 +113,7 @@ def _in_grid(rb, b, rot, pos, p):
     return rb.grid_cells[rb.grid_offset[b] + (ix * ny + iy) * nz + iz] != 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _tree_hits_primitive(rb, ob, b, rot, pos, k, stack, c):
     """Whether some fine sphere of body b meets primitive k (descending from the root)."""
     top = 0
@@ -135,7 +135,7 @@ def _tree_hits_primitive(rb, ob, b, rot, pos, k, stack, c):
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
     """2 if some fine sphere of body a meets one of body b, 1 if only coarser spheres meet
     (the roots overlap), 0 if the roots are apart."""
@@ -176,7 +176,7 @@ def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
     return roots_meet
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _table_proves_apart(tb, p, dof):
     """Whether pair p's distance table entry at the nearest grid node is positive."""
     idx = 0
