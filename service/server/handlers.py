@@ -28,6 +28,7 @@ from ..planning.api import PlanJob, RobotInfo
 from ..scenes import SceneStore
 from .config import ServerConfig
 from .episode import Episode
+from .offload import Offload
 from .state import ServerState
 from .workers import PoolClosed, PoolOverloaded, WorkerPool
 
@@ -83,9 +84,10 @@ class Handlers:
         self.episode.reset(seed)
         return Answer({"status": "ok"}, {"seeded": seed is not None, "epoch": self.episode.epoch})
 
-    async def plan(self, data: Mapping[str, Any]) -> Answer:
+    async def plan(self, data: Mapping[str, Any], offload: Offload | None = None) -> Answer:
+        """``offload``: validate on its helper thread (a large request must not stall the loop)."""
         try:
-            request = parse_plan(data)
+            request = await offload.run(parse_plan, data) if offload is not None else parse_plan(data)
         except ProtocolError as exc:
             return Answer(plan_failure(exc.code, exc.detail))
         group = self._info.group(request.planning_group)

@@ -168,6 +168,8 @@ class Server:
         if self._receiver is not None:
             self._receiver.cancel()
             await asyncio.gather(self._receiver, return_exceptions=True)
+        if self._dispatcher is not None:
+            self._dispatcher.close()
         if self._pool is not None:
             await self._pool.stop(2.0)
         if self._socket is not None:
