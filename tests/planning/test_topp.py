@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plansidecar.service.planning.timing import TimingError, sample, toppra_package_spline, toppra_spline
+from plansidecar.service.planning.timing import (
+    TimingError,
+    sample,
+    toppra_package_spline,
+    toppra_spline,
+)
 
 VMAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 AMAX = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])

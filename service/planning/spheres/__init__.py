@@ -56,7 +56,11 @@ detected (coal does not see it either). Mimic, planar and free-flyer joints are 
 (``kinematics.joint_tree`` raises; the prefilter factory then returns None).
 """
 
-from .checker import (
+from .numba_cache import drop_stale_cache
+
+drop_stale_cache()  # before any kernel is loaded from numba's cache
+
+from .checker import (  # noqa: E402
     HIT_INSIDE,
     HIT_OBSTACLE,
     HIT_SELF,
@@ -65,13 +69,13 @@ from .checker import (
     SphereChecker,
     StatesResult,
 )
-from .kinematics import JointTree, dof_from_pinocchio_q, joint_tree
-from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
-from .prefilter import SpherePrefilter, SpherePrefilterFactory
-from .robot import RobotSpheres, default_cache_dir, load_robot_spheres, tree_for
-from .surfaces import UnsupportedGeometry
-from .tree import TreeParams
-from .warmup import warm_up
+from .kinematics import JointTree, dof_from_pinocchio_q, joint_tree  # noqa: E402
+from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal  # noqa: E402
+from .prefilter import SpherePrefilter, SpherePrefilterFactory  # noqa: E402
+from .robot import RobotSpheres, default_cache_dir, load_robot_spheres, tree_for  # noqa: E402
+from .surfaces import UnsupportedGeometry  # noqa: E402
+from .tree import TreeParams  # noqa: E402
+from .warmup import warm_up  # noqa: E402
 
 __all__ = [
     "HIT_INSIDE", "HIT_OBSTACLE", "HIT_SELF", "HIT_SELF_INSIDE", "JointTree", "Obstacle", "RobotSpheres",
