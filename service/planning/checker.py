@@ -51,10 +51,12 @@ class Prefilter(Protocol):
 class PrefilterHit(Protocol):
     q: np.ndarray
     """(nq,) the state the prefilter cannot clear."""
-    pairs: np.ndarray
-    """(h, 2) world.geometry index pairs that may touch there (every such pair, if ``complete``)."""
-    contained: np.ndarray
-    """(h,) bool: the pair may overlap by containment, invisible to coal on surface meshes."""
+    pair_ids: np.ndarray
+    """(h,) world.geometry collision pairs that may touch there (every such pair, if ``complete``;
+    -1 for a pair the world does not list, which counts as a collision)."""
+    contained_pairs: np.ndarray
+    """(c, 2) world.geometry index pairs that may overlap by containment, invisible to coal
+    unless both shapes are solids for it (primitives, hulls) rather than surfaces (meshes)."""
     complete: bool
     next_position: int
 
@@ -109,12 +111,22 @@ class Checker:
         self.model = kin.model
         self.world = world
         self.group = group
-        self.q_fixed = np.array(q_fixed, dtype=float)
+        self.q_fixed = q_fixed
         self.prefilter = prefilter
         self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
         self._data = self.model.createData()
         self._gdata = pin.GeometryData(world.geometry)
         self.states_checked = 0
+
+    @property
+    def q_fixed(self) -> np.ndarray:
+        """Full state whose joints outside the group are used for every check (radians / metres)."""
+        return self._q_fixed
+
+    @q_fixed.setter
+    def q_fixed(self, q: np.ndarray) -> None:
+        self._q_fixed = np.array(q, dtype=float)
+        self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
 
     @cached_property
     def max_point_step_m(self) -> float:
@@ -134,17 +146,6 @@ class Checker:
     @cached_property
     def _fast_pool(self) -> Any:
         return pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.world.fast, 1)
-
-    @cached_property
-    def _pair_index(self) -> np.ndarray:
-        """(ngeoms, ngeoms) -> collision pair index of world.geometry, -1 where none."""
-        gm = self.world.geometry
-        table = np.full((gm.ngeoms, gm.ngeoms), -1, np.int64)
-        pairs = np.array([(p.first, p.second) for p in gm.collisionPairs], np.int64).reshape(-1, 2)
-        k = np.arange(len(pairs))
-        table[pairs[:, 0], pairs[:, 1]] = k
-        table[pairs[:, 1], pairs[:, 0]] = k
-        return table
 
     @cached_property
     def _solid(self) -> np.ndarray:
@@ -173,16 +174,13 @@ class Checker:
         """Whether a state the prefilter could not clear really collides (exact, on its pairs)."""
         if not hit.complete:
             return self._mesh_collides(hit.q)
-        pairs = hit.pairs
-        if hit.contained.any():
-            c = pairs[hit.contained]
-            if not (self._solid[c[:, 0]] & self._solid[c[:, 1]]).all():
-                return True
+        c = hit.contained_pairs
+        if len(c) and not (self._solid[c[:, 0]] & self._solid[c[:, 1]]).all():
+            return True
         gm, gd = self.world.geometry, self._gdata
         pin.updateGeometryPlacements(self.model, self._data, gm, gd, hit.q)
-        index = self._pair_index[pairs[:, 0], pairs[:, 1]]
-        for k in index:
-            if k < 0 or pin.computeCollision(gm, gd, int(k)):
+        for k in hit.pair_ids.tolist():
+            if k < 0 or pin.computeCollision(gm, gd, k):
                 return True  # k < 0: a pair the world does not list cannot be cleared here
         return False
 
@@ -244,12 +242,12 @@ class Checker:
 
     def motion_valid(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked)."""
-        qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         if self._scanner is not None:
-            rows = np.stack([self.q_fixed, self.q_fixed])
+            rows = self._edge_rows  # the scan copies nothing from it: reuse one buffer
             rows[0, self.group.q_index] = qa
             rows[1, self.group.q_index] = qb
             return self._polyline_valid(rows, False)
+        qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         return self.states_valid(edge_states(qa, qb))
 
     def path_valid(self, path: np.ndarray) -> bool:

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import flat
-from .checker import HIT_INSIDE, HIT_OBSTACLE, HIT_SELF_INSIDE, SphereChecker
+from .checker import HIT_INSIDE, SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -31,11 +31,12 @@ class SphereHit:
 
     q: np.ndarray
     """float64[nq]: the (Pinocchio) state."""
-    pairs: np.ndarray
-    """int64[h, 2]: world.geometry index pairs (moving body first) whose spheres meet there."""
-    contained: np.ndarray
-    """bool[h]: the hit is a containment (one body may sit inside the other, untouched by its
-    surface): only shapes coal treats as solids can clear it."""
+    pair_ids: np.ndarray
+    """int64[h]: collision pair indices of world.geometry whose spheres meet there (-1: a pair
+    the world does not list)."""
+    contained_pairs: np.ndarray
+    """int64[c, 2]: world.geometry index pairs hit by containment (one body may sit inside the
+    other, untouched by its surface): only shapes coal treats as solids can clear those."""
     complete: bool
     """False when more pairs hit than the buffer holds: every pair must be checked."""
     next_position: int
@@ -50,26 +51,28 @@ class SpherePrefilter:
     need a conversion -- continuous joints -- and then only ``certainly_free`` is offered).
     """
 
-    def __init__(self, checker: SphereChecker, body_geometry: np.ndarray, obstacle_geometry: np.ndarray) -> None:
+    def __init__(self, checker: SphereChecker, body_geometry: np.ndarray, obstacle_geometry: np.ndarray,
+                 pair_table: np.ndarray | None = None) -> None:
         self.checker = checker
         self.body_geometry = body_geometry
         """int64[B]: world.geometry index of each sphere body."""
         self.obstacle_geometry = obstacle_geometry
         """int64[K]: world.geometry index of each obstacle."""
+        self.pair_table = pair_table
+        """int64[2, B, M]: world collision pair of a hit (kind & 1, a, b) (-1: none); None: unknown."""
         joints = checker.robot.joints
         self._convert = bool(joints.continuous.any())
-        self.scans = not self._convert
+        self.scans = not self._convert and pair_table is not None
         self._hit_q = np.empty((1, checker.nv))
+        self._cap = len(checker._hits)
 
     def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int) -> SphereHit:
-        kind, a, b = rows[:, 0], rows[:, 1], rows[:, 2]
-        on_obstacle = (kind == HIT_OBSTACLE) | (kind == HIT_INSIDE)
-        other = np.empty(len(rows), np.int64)
-        other[on_obstacle] = self.obstacle_geometry[b[on_obstacle]]
-        other[~on_obstacle] = self.body_geometry[b[~on_obstacle]]
-        pairs = np.stack([self.body_geometry[a], other], axis=1)
-        contained = (kind == HIT_INSIDE) | (kind == HIT_SELF_INSIDE)
-        return SphereHit(q, pairs, contained, len(rows) < len(self.checker._hits), next_position)
+        kind = rows[:, 0]
+        ids = self.pair_table[kind & 1, rows[:, 1], rows[:, 2]]
+        contained = kind >= HIT_INSIDE
+        cpairs = np.array(self.geometry_pairs(rows[contained]), np.int64).reshape(-1, 2) if contained.any() \
+            else _NO_PAIRS
+        return SphereHit(q, ids, cpairs, len(rows) < self._cap, next_position)
 
     def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
                            start: int = 0) -> SphereHit | None:
@@ -113,6 +116,9 @@ class SpherePrefilter:
             other = self.obstacle_geometry[b] if kind in (0, 2) else self.body_geometry[b]
             out.append((int(self.body_geometry[a]), int(other)))
         return out
+
+
+_NO_PAIRS = np.zeros((0, 2), np.int64)
 
 
 class SpherePrefilterFactory:
@@ -203,4 +209,22 @@ class SpherePrefilterFactory:
                 self._robot_parts[key] = (robot, checker.robot_part)
                 while len(self._robot_parts) > 8:
                     self._robot_parts.pop(next(iter(self._robot_parts)))
-        return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64))
+        return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64),
+                               _pair_table(geometry.ngeoms, pairs, bodies, obstacle_ids))
+
+
+def _pair_table(ngeoms: int, pairs: list[tuple[int, int]], bodies: list[int], obstacles: list[int]) -> np.ndarray:
+    """int64[2, B, M]: [0, body, obstacle] and [1, body, body] -> collision pair index, -1 if none."""
+    index = np.full((ngeoms, ngeoms), -1, np.int64)
+    if pairs:
+        p = np.array(pairs, np.int64)
+        k = np.arange(len(p))
+        index[p[:, 0], p[:, 1]] = k
+        index[p[:, 1], p[:, 0]] = k
+    b = np.array(bodies, np.int64)
+    m = max(len(bodies), len(obstacles), 1)
+    table = np.full((2, len(bodies), m), -1, np.int64)
+    if obstacles:
+        table[0, :, : len(obstacles)] = index[np.ix_(b, np.array(obstacles, np.int64))]
+    table[1, :, : len(bodies)] = index[np.ix_(b, b)]
+    return table
