@@ -47,6 +47,7 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
         from plansidecar.client.errors import PlanSidecarError
 
         latencies: list[float] = []
+        oversleep: list[float] = []
         errors = 0
         async with AsyncPlannerClient(endpoint) as client:
             await client.ping()
@@ -58,8 +59,12 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
                     latencies.append((time.perf_counter() - t0) * 1000)
                 except PlanSidecarError:
                     errors += 1
-                await asyncio.sleep(max(0.0, PING_INTERVAL_S - (time.perf_counter() - t0)))
-        return {"prober": True, "latencies_ms": latencies, "errors": errors}
+                pause_s = max(0.0, PING_INTERVAL_S - (time.perf_counter() - t0))
+                t1 = time.perf_counter()
+                await asyncio.sleep(pause_s)
+                # How late the prober itself wakes up: CPU starvation of the prober, not the server.
+                oversleep.append((time.perf_counter() - t1 - pause_s) * 1000)
+        return {"prober": True, "latencies_ms": latencies, "oversleep_ms": oversleep, "errors": errors}
 
     results.put(asyncio.run(main()))
 
@@ -69,7 +74,11 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
     """One load level: ``clients`` processes x ``plans_per_client`` plans, with the prober running."""
     ctx = mp.get_context("spawn")
     ready, go, stop, results = ctx.Semaphore(0), ctx.Event(), ctx.Event(), ctx.Queue()
-    streams = [[problems[(i * 37 + j) % len(problems)] for j in range(plans_per_client)] for i in range(clients)]
+    # Every level plans the same problems (the first plans_total of a fixed spread over the set),
+    # dealt round-robin to its clients, so throughputs compare the same work.
+    plans_total = plans_per_client * clients
+    work = [problems[(j * 7) % len(problems)] for j in range(plans_total)]
+    streams = [work[i::clients] for i in range(clients)]
     processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, results))
                  for i in range(clients)]
     prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
@@ -101,6 +110,7 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
         "latency_ms": summary(latencies),
         "ping_ms": summary(probe["latencies_ms"]),
         "ping_errors": probe["errors"],
+        "prober_oversleep_ms": summary(probe["oversleep_ms"]),
     }
 
 
@@ -108,8 +118,9 @@ def run(endpoint: str, problems: Sequence[Problem], levels: Sequence[int], plans
         planning_time_s: float = PLANNING_TIME_S, log: Any = None) -> list[dict[str, Any]]:
     rows = []
     for clients in levels:
-        per_client = max(2, -(-plans_per_level // clients))
-        row = run_level(endpoint, clients, problems, per_client, planning_time_s)
+        if plans_per_level % clients:
+            raise ValueError(f"plans per level ({plans_per_level}) must divide evenly among {clients} clients")
+        row = run_level(endpoint, clients, problems, plans_per_level // clients, planning_time_s)
         rows.append(row)
         if log is not None:
             log(f"concurrency {clients:>2} clients: {row['throughput_plans_per_s']:.2f} plans/s, "
