@@ -378,17 +378,19 @@ def _sphere_prefilter_factory(kin: Kinematics, robot: RobotGeometry) -> Any:
     cached on disk) now, so no plan pays for either; None when it cannot model this robot."""
     from ..scenes import SceneSnapshot
     from .spheres import SpherePrefilterFactory, warm_up
+    from .spheres.numba_cache import exclusive
 
     warm_up()
     factory = SpherePrefilterFactory()
     empty = build_world(kin, robot, SceneSnapshot("", 0), kin.home)
-    if factory(kin, empty) is None:
-        return None
+    with exclusive("trees"):  # workers starting together build a robot's trees once
+        if factory(kin, empty) is None:
+            return None
     return factory
 
 
 def _warm_up(kin: Kinematics) -> None:
-    """Import and exercise TOPP-RA once, so the first plan does not pay ~1 s of imports."""
+    """Compile (or load from numba's cache) and run TOPP-RA once, so the first plan pays neither."""
     group = kin.group(None)
     lo, hi = group.lower, group.upper
     a = np.clip(np.zeros(group.dof), lo, hi)

@@ -8,8 +8,11 @@ the cached functions before any is loaded. Runs at import (a hash of ~100 kB: we
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
@@ -48,3 +51,22 @@ def drop_stale_cache() -> None:
         stamp_file.write_text(stamp)
     except OSError:
         pass  # a read-only cache: numba then compiles in memory, still correct
+
+
+@contextmanager
+def exclusive(name: str) -> Iterator[None]:
+    """One process at a time (a file lock beside the cache): workers starting together on a
+    cold cache then compile or build once while the others wait and load the result, instead of
+    all doing the same work on the same cores. No lock when the directory is not writable."""
+    directory = cache_dir()
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        lock = open(directory / f"plansidecar-{name}.lock", "a+")  # noqa: SIM115 - closed below
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+    finally:
+        lock.close()  # releases the lock

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .checker import SphereChecker
+from .numba_cache import exclusive
 from .obstacles import Obstacle
 from .robot import pack_bodies
 from .surfaces import surface_of
@@ -21,8 +22,17 @@ from .tree import TreeParams, build_body_tree
 
 
 def warm_up() -> float:
-    """Runs every kernel once with the argument types real use has; returns seconds taken."""
+    """Runs every kernel once with the argument types real use has; returns seconds taken.
+
+    One process at a time (:func:`.numba_cache.exclusive`): on a cold cache, workers starting
+    together compile once and the others load the result."""
     t0 = time.perf_counter()
+    with exclusive("warm"):
+        _run_kernels()
+    return time.perf_counter() - t0
+
+
+def _run_kernels() -> None:
     model = pin.Model()
     joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j")
     geometry = pin.GeometryObject("box", joint, pin.SE3(np.eye(3), np.array([0.1, 0.0, 0.0])), coal.Box(0.1, 0.05, 0.05))
@@ -35,4 +45,3 @@ def warm_up() -> float:
     states = np.linspace(-1.0, 1.0, 5).reshape(-1, 1)
     checker.states_maybe_colliding(states)
     checker.scan(states[[0, -1]], 0.1, True)
-    return time.perf_counter() - t0
