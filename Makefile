@@ -10,8 +10,11 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
+# install also compiles the numba collision kernels and builds the robots' sphere trees once,
+# so neither happens inside the first server start of the test suite.
 install: $(PY)
 	$(PY) -m pip install --quiet -e '.[server,test,viz]'
+	$(PY) -m plansidecar.service.planning.spheres.warm panda ur5
 
 test: $(PY)
 	$(PY) -m pytest
