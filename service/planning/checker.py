@@ -76,6 +76,10 @@ class ScanningPrefilter(Prefilter, Protocol):
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> PrefilterHit | None:
         ...
 
+    def state_hit(self, q_full: np.ndarray) -> PrefilterHit | None:
+        """One state (nq,), float64 and contiguous."""
+        ...
+
 
 @cache
 def bisection_order(n: int) -> np.ndarray:
@@ -127,6 +131,7 @@ class Checker:
     def q_fixed(self, q: np.ndarray) -> None:
         self._q_fixed = np.array(q, dtype=float)
         self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
+        self._state_row = self._q_fixed.copy()
 
     @cached_property
     def max_point_step_m(self) -> float:
@@ -198,10 +203,12 @@ class Checker:
     # -- the interface ------------------------------------------------------------------------
     def state_valid(self, q_group: np.ndarray) -> bool:
         self.states_checked += 1
-        q = self.full(np.asarray(q_group, dtype=float))
         if self._scanner is not None:
-            hit = self._scanner.first_state_hit(q[None, :])
+            q = self._state_row
+            q[self.group.q_index] = q_group
+            hit = self._scanner.state_hit(q)
             return hit is None or not self._confirms(hit)
+        q = self.full(np.asarray(q_group, dtype=float))
         if self.prefilter is not None and self.prefilter.certainly_free(q[None, :])[0]:
             return True
         return not self._mesh_collides(q)

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numba as nb
 import numpy as np
 
-from .kernels import PackedRobot, check_states, scan_polyline
+from .kernels import PackedRobot, _scratch, check_state, check_states, scan_polyline
 from .obstacles import PackedObstacles
 from .pair_tables import PackedTables
 
@@ -115,3 +115,13 @@ def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step
     rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
                          max_hit_states, first_only, hit_q, hits)
+
+
+@nb.njit(cache=True)
+def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits):
+    """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free)."""
+    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
+    n = check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0, hits, 0,
+                    False)
+    return min(n, hits.shape[0])

@@ -84,7 +84,13 @@ class SpherePrefilter:
             *c._flat, w, float(max_step_rad), include_first, start, 1, False, self._hit_q, c._hits)
         if n_states == 0:
             return None
-        return self._hit(self._hit_q[0].copy(), c._hits[:n_rows].copy(), int(nxt))
+        return self._hit(self._hit_q[0].copy(), c._hits[:n_rows], int(nxt))
+
+    def state_hit(self, q_full: np.ndarray) -> SphereHit | None:
+        """The hit of one state ``q_full[nq]`` (float64, contiguous), None when certainly free."""
+        c = self.checker
+        n = flat.state_hits_flat(*c._flat, q_full, c._hits)
+        return self._hit(q_full.copy(), c._hits[:n], 1) if n else None
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:
         """The first of the states ``q_full[start:]`` (independent, no interpolation) whose
@@ -98,7 +104,7 @@ class SpherePrefilter:
         if len(hit) == 0:
             return None
         i = int(hit[0])
-        return self._hit(q[i].copy(), c._hits[:n].copy(), start + i + 1)
+        return self._hit(q[i].copy(), c._hits[:n], start + i + 1)
 
     def dofs(self, q_full: np.ndarray) -> np.ndarray:
         q = np.asarray(q_full, np.float64)

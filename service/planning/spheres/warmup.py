@@ -13,6 +13,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from . import flat
 from .checker import SphereChecker
 from .numba_cache import exclusive
 from .obstacles import Obstacle
@@ -45,3 +46,4 @@ def _run_kernels() -> None:
     states = np.linspace(-1.0, 1.0, 5).reshape(-1, 1)
     checker.states_maybe_colliding(states)
     checker.scan(states[[0, -1]], 0.1, True)
+    flat.state_hits_flat(*checker._flat, np.ascontiguousarray(states[0]), checker._hits)
