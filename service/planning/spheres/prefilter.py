@@ -182,7 +182,7 @@ class SpherePrefilterFactory:
         n_robot = 2 * n_meshes
         objects = geometry.geometryObjects
         pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
-        moving = set(range(n_robot)) | {i for i in range(geometry.ngeoms) if objects[i].parentJoint != 0}
+        moving = set(range(n_robot)) | {i for i in range(n_robot, geometry.ngeoms) if objects[i].parentJoint != 0}
         for i, j in pairs:
             if i not in moving and j not in moving:
                 moving.add(i)  # two fixed world objects: give one a tree, the pair stays checked
