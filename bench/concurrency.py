@@ -82,18 +82,25 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
     processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, results))
                  for i in range(clients)]
     prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
-    for p in [prober, *processes]:
-        p.start()
-    for _ in range(clients + 1):
-        if not ready.acquire(timeout=120):
-            raise TimeoutError("a client process did not connect within 120 s")
-    time.sleep(0.2)  # a few idle pings first: the prober's baseline is part of its sample
-    go.set()
-    outcomes = [results.get(timeout=600) for _ in range(clients)]
-    stop.set()
-    probe = results.get(timeout=60)
-    for p in [prober, *processes]:
-        p.join(timeout=30)
+    everyone = [prober, *processes]
+    try:
+        for p in everyone:
+            p.start()
+        for _ in range(clients + 1):
+            if not ready.acquire(timeout=120):
+                raise TimeoutError("a client process did not connect within 120 s")
+        time.sleep(0.2)  # a few idle pings first: the prober's baseline is part of its sample
+        go.set()
+        outcomes = [results.get(timeout=600) for _ in range(clients)]
+        stop.set()
+        probe = results.get(timeout=60)
+    finally:
+        stop.set()
+        for p in everyone:
+            p.join(timeout=30)
+            if p.is_alive():
+                p.kill()  # only our own client and prober processes, by handle
+                p.join(timeout=5)
     calls = [c for o in outcomes for c in o["calls"]]
     wall_s = max(o["end"] for o in outcomes) - min(o["start"] for o in outcomes)
     latencies = [c[0] for c in calls]
