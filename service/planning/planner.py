@@ -25,8 +25,10 @@ from ompl import util as ou
 
 from .checker import Checker
 
-DEFAULT_RANGE_RAD = 1.0
-"""Extension step of the tree planners (OMPL's default is ~2.7 here; 1.0 plans faster and more often)."""
+DEFAULT_RANGE_RAD = 0.5
+"""Extension step of the tree planners (OMPL's default is ~2.7 here). On all 300 MBM Panda
+problems at 1 s: 0.5 solves 300 (total p95 67 ms), 1.0 solves 298 (p95 106 ms) for a median
+only ~0.8 ms lower; narrow shelves need the short steps."""
 ANYTIME_PLANNERS = ("RRTstar", "PRMstar", "BITstar", "AORRTC", "PRM", "LazyPRM")
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
