@@ -43,7 +43,8 @@ def test_taken_port_fails_to_start(plansidecar_server) -> None:
 def test_serve_help_lists_every_option() -> None:
     result = run_cli("serve", "--help")
     for option in ("--host", "--port", "--workers", "--api-token", "--urdf", "--srdf", "--package-dir",
-                   "--robot-config", "--group", "--max-queue", "--max-message-bytes", "--insecure"):
+                   "--robot-config", "--group", "--max-queue", "--max-message-bytes", "--insecure",
+                   "--curve-secret-key"):
         assert option in result.stdout
 
 
