@@ -47,6 +47,9 @@ START_TOLERANCE_RAD = 1e-3
 SIMPLIFY_BUDGET_RAD = float(os.environ.get("PLANSIDECAR_SIMPLIFY_BUDGET_RAD", "20"))
 """Work slice of the path simplifier: the motions it may check add up to this (largest joint
 change of each, radians; ~1 ms per 5 rad here). Shorter paths vs latency."""
+TIMING_LADDER: tuple[tuple[str, int], ...] = (("spline", 1), ("spline", 2), ("spline", 4), ("corners", 1))
+"""Timings tried in turn until one passes the gate: a spline through the path densified x1,
+x2, x4 (denser hugs the checked segments), then the polyline stopping at each corner."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -214,8 +217,7 @@ class Core:
         from .timing import TOPPRA_LIMIT_MARGIN
 
         start, goal = path[0], path[-1]
-        candidates = [("spline", 1), ("spline", 2), ("spline", 4), ("corners", 1)]
-        for kind, factor in candidates:
+        for kind, factor in TIMING_LADDER:
             t = time.perf_counter()
             try:
                 if kind == "spline":
