@@ -115,6 +115,10 @@ class Checker:
         self.model = kin.model
         self.world = world
         self.group = group
+        idx = np.asarray(group.q_index)
+        contiguous = len(idx) > 0 and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx)))
+        self._cols: slice | np.ndarray = slice(int(idx[0]), int(idx[0]) + len(idx)) if contiguous else idx
+        """The group's columns of a full state (a slice when contiguous: cheaper to assign)."""
         self.q_fixed = q_fixed
         self.prefilter = prefilter
         self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
@@ -205,7 +209,7 @@ class Checker:
         self.states_checked += 1
         if self._scanner is not None:
             q = self._state_row
-            q[self.group.q_index] = q_group
+            q[self._cols] = q_group
             hit = self._scanner.state_hit(q)
             return hit is None or not self._confirms(hit)
         q = self.full(np.asarray(q_group, dtype=float))
@@ -251,8 +255,8 @@ class Checker:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked)."""
         if self._scanner is not None:
             rows = self._edge_rows  # the scan copies nothing from it: reuse one buffer
-            rows[0, self.group.q_index] = qa
-            rows[1, self.group.q_index] = qb
+            rows[0, self._cols] = qa
+            rows[1, self._cols] = qb
             return self._polyline_valid(rows, False)
         qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         return self.states_valid(edge_states(qa, qb))

@@ -46,7 +46,7 @@ class _EdgeValidator(ob.MotionValidator):
     def __init__(self, si: ob.SpaceInformation, checker: Checker, dof: int) -> None:
         super().__init__(si)
         self._checker = checker
-        self._dof = dof
+        self._range = range(dof)
         self.budget_rad = float("inf")
         self.deadline = float("inf")
         """Once the motions checked add up to ``budget_rad`` (largest joint change of each), or
@@ -55,9 +55,9 @@ class _EdgeValidator(ob.MotionValidator):
         a path longer; the work budget keeps results reproducible, the deadline bounds time."""
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        n = self._dof
-        a = np.fromiter((s1[i] for i in range(n)), dtype=float, count=n)
-        b = np.fromiter((s2[i] for i in range(n)), dtype=float, count=n)
+        r = self._range
+        a = np.array([s1[i] for i in r])
+        b = np.array([s2[i] for i in r])
         if self.budget_rad != float("inf"):
             self.budget_rad -= float(np.max(np.abs(b - a)))
             if self.budget_rad < 0 or time.perf_counter() > self.deadline:
@@ -93,8 +93,10 @@ class OmplProblem:
         si = ob.SpaceInformation(space)
         dof = g.dof
 
+        dofs = range(dof)
+
         def valid(s: ob.State) -> bool:
-            return checker.state_valid(np.fromiter((s[i] for i in range(dof)), dtype=float, count=dof))
+            return checker.state_valid(np.array([s[i] for i in dofs]))
 
         self._valid = valid
         si.setStateValidityChecker(valid)
