@@ -28,6 +28,11 @@ MAX_COLLISION_OBJECTS = 256
 MAX_SHAPES_PER_OBJECT = 64
 """Most primitives plus meshes in one collision object."""
 
+MAX_SHAPES_PER_SCENE = 1024
+"""Most primitives plus meshes in one scene: building collision pairs grows faster than the
+shape count (0.08 s for 256 shapes, 1 s for 1024, 42 s for 4096), so one request at
+256 objects x 64 shapes could pin a worker for its whole deadline."""
+
 MAX_MESH_VERTICES = 100_000
 MAX_MESH_TRIANGLES = 200_000
 """Per world update, summed over all meshes."""
@@ -52,3 +57,10 @@ MAX_PLANNING_TIME_S = 30.0
 
 MAX_SCENES = 64
 """Named scenes kept by one server; the least recently used is evicted past this."""
+
+MAX_STORED_TRIANGLES = 1_000_000
+"""Mesh triangles kept over all scenes of one server (each costs the server ~250 bytes);
+least recently used scenes are evicted past this."""
+
+MAX_REMEMBERED_EVICTIONS = 4096
+"""Evicted scene names remembered, so their owners are told to resend the world."""

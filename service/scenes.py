@@ -21,7 +21,14 @@ from plansidecar.protocol import (
     ProtocolError,
     WorldUpdate,
 )
-from plansidecar.protocol.limits import MAX_COLLISION_OBJECTS, MAX_MESH_TRIANGLES, MAX_SCENES
+from plansidecar.protocol.limits import (
+    MAX_COLLISION_OBJECTS,
+    MAX_MESH_TRIANGLES,
+    MAX_REMEMBERED_EVICTIONS,
+    MAX_SCENES,
+    MAX_SHAPES_PER_SCENE,
+    MAX_STORED_TRIANGLES,
+)
 
 _versions = itertools.count(1)
 
@@ -40,6 +47,11 @@ class SceneSnapshot:
     @property
     def object_ids(self) -> tuple[str, ...]:
         return tuple(o.id for o in self.objects)
+
+    @property
+    def triangles(self) -> int:
+        bodies = (*self.objects, *(a.object for a in self.attached))
+        return sum(len(m.triangles) for o in bodies for m in o.meshes)
 
 
 def _invalid(detail: str) -> ProtocolError:
@@ -87,7 +99,11 @@ def apply_update(scene: SceneSnapshot, update: WorldUpdate, frames: Collection[s
 
     if len(objects) + len(attached) > MAX_COLLISION_OBJECTS:
         raise _invalid(f"scene {scene.name!r} would hold more than {MAX_COLLISION_OBJECTS} objects")
-    triangles = sum(len(m.triangles) for o in objects.values() for m in o.meshes)
+    bodies = (*objects.values(), *(a.object for a in attached.values()))
+    shapes = sum(len(o.primitives) + len(o.meshes) for o in bodies)
+    if shapes > MAX_SHAPES_PER_SCENE:
+        raise _invalid(f"scene {scene.name!r} would hold {shapes} shapes, more than {MAX_SHAPES_PER_SCENE}")
+    triangles = sum(len(m.triangles) for o in bodies for m in o.meshes)
     if triangles > MAX_MESH_TRIANGLES:
         raise _invalid(f"scene {scene.name!r} would hold more than {MAX_MESH_TRIANGLES} mesh triangles")
 
@@ -124,14 +140,26 @@ def _moved(old: CollisionObject | None, move: CollisionObject) -> CollisionObjec
 
 
 class SceneStore:
-    """Named scenes, least recently used evicted past ``max_scenes``."""
+    """Named scenes, the least recently used evicted past ``max_scenes`` or ``max_triangles``.
 
-    def __init__(self, frames: Collection[str], max_scenes: int = MAX_SCENES) -> None:
+    An evicted scene is not silently recreated empty: its owner would plan through obstacles it
+    believes are there. Until it sends the whole world again (``is_diff: false``), a plan that
+    names it is refused with a status saying so.
+    """
+
+    def __init__(self, frames: Collection[str], max_scenes: int = MAX_SCENES,
+                 max_triangles: int = MAX_STORED_TRIANGLES) -> None:
         self._frames = frozenset(frames)
         self._max = max_scenes
+        self._max_triangles = max_triangles
         self._scenes: OrderedDict[str, SceneSnapshot] = OrderedDict()
+        self._evicted: OrderedDict[str, None] = OrderedDict()
 
     def get(self, name: str) -> SceneSnapshot:
+        """The scene ``name`` (an empty one if it never existed); ProtocolError if evicted."""
+        if name in self._evicted:
+            raise _invalid(f"scene {name!r} was evicted (least recently used of more than {self._max} "
+                           "scenes, or past the stored-geometry budget); resend its world with is_diff: false")
         scene = self._scenes.get(name)
         if scene is None:
             scene = SceneSnapshot(name, 0)
@@ -142,15 +170,25 @@ class SceneStore:
 
     def update(self, name: str, update: WorldUpdate) -> SceneSnapshot:
         """Apply ``update`` to scene ``name`` all or nothing; return the new snapshot."""
-        scene = apply_update(self.get(name), update, self._frames)
+        if not update.is_diff:
+            current = self._scenes.get(name) or SceneSnapshot(name, 0)
+        else:
+            current = self.get(name)
+        scene = apply_update(current, update, self._frames)
+        self._evicted.pop(name, None)
         self._store(scene)
         return scene
 
     def _store(self, scene: SceneSnapshot) -> None:
         self._scenes[scene.name] = scene
         self._scenes.move_to_end(scene.name)
-        while len(self._scenes) > self._max:
-            self._scenes.popitem(last=False)
+        triangles = sum(s.triangles for s in self._scenes.values())
+        while len(self._scenes) > 1 and (len(self._scenes) > self._max or triangles > self._max_triangles):
+            evicted_name, evicted = self._scenes.popitem(last=False)
+            triangles -= evicted.triangles
+            self._evicted[evicted_name] = None
+            while len(self._evicted) > MAX_REMEMBERED_EVICTIONS:
+                self._evicted.popitem(last=False)
 
     def __len__(self) -> int:
         return len(self._scenes)

@@ -120,7 +120,35 @@ def test_least_recently_used_scene_is_evicted_past_the_limit() -> None:
     store.update("s3", parse_world_update({"collision_objects": [box("a")]}))
     assert len(store) == 2
     assert store.get("s1").object_ids == ("a",)
-    assert store.get("s2").object_ids == ()  # evicted, so it starts empty again
+
+
+def test_an_evicted_scene_is_refused_until_its_world_is_sent_again() -> None:
+    store = SceneStore(FRAMES, max_scenes=1)
+    store.update("s1", parse_world_update({"collision_objects": [box("a")]}))
+    store.update("s2", parse_world_update({"collision_objects": [box("b")]}))
+    with pytest.raises(ProtocolError, match="evicted.*is_diff: false"):
+        store.get("s1")
+    with pytest.raises(ProtocolError, match="evicted"):
+        store.update("s1", parse_world_update({"collision_objects": [box("c")]}))
+    again = store.update("s1", parse_world_update({"is_diff": False, "collision_objects": [box("c")]}))
+    assert again.object_ids == ("c",)
+
+
+def test_stored_geometry_has_a_budget_over_all_scenes() -> None:
+    mesh = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "triangles": [[0, 1, 2]] * 600}
+    store = SceneStore(FRAMES, max_triangles=1000)
+    store.update("s1", parse_world_update({"collision_objects": [{"id": "m", "meshes": [mesh]}]}))
+    store.update("s2", parse_world_update({"collision_objects": [{"id": "m", "meshes": [mesh]}]}))
+    assert len(store) == 1
+    assert store.get("s2").triangles == 600
+    with pytest.raises(ProtocolError, match="evicted"):
+        store.get("s1")
+
+
+def test_a_scene_holds_a_bounded_number_of_shapes() -> None:
+    many = [{"id": f"o{i}", "primitives": [{"type": "sphere", "dimensions": [0.01]}] * 64} for i in range(17)]
+    with pytest.raises(ProtocolError, match="shapes"):
+        SceneStore(FRAMES).update("default", parse_world_update({"collision_objects": many}))
 
 
 def test_attaching_takes_the_object_out_of_the_world() -> None:

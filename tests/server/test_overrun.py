@@ -14,18 +14,18 @@ from typing import Any
 from server_peers import Peer, status_code, wait_until
 from slow_plans import HOME, quick_goal
 
-from plansidecar.protocol.limits import MAX_COLLISION_OBJECTS, MAX_SHAPES_PER_OBJECT
+from plansidecar.protocol.limits import MAX_SHAPES_PER_OBJECT, MAX_SHAPES_PER_SCENE
 
 
 def largest_primitive_world(seed: int = 11) -> dict[str, Any]:
-    """256 objects x 64 small boxes high above the robot: every shape the limits allow.
+    """Objects of 64 small boxes high above the robot: every shape a scene may hold.
 
-    On this code base building its geometry takes minutes (collision pairs grow with robot
-    shapes x world shapes); even a build 100x faster would outlast the 0.1 s deadline below.
+    Building its geometry takes the worker about a second (collision pairs grow with robot
+    shapes x world shapes), ten times the 0.1 s deadline below.
     """
     rnd = random.Random(seed)
     objects = []
-    for i in range(MAX_COLLISION_OBJECTS):
+    for i in range(MAX_SHAPES_PER_SCENE // MAX_SHAPES_PER_OBJECT):
         poses = [{"position": [rnd.uniform(-1.5, 1.5), rnd.uniform(-1.5, 1.5), rnd.uniform(1.6, 2.5)]}
                  for _ in range(MAX_SHAPES_PER_OBJECT)]
         objects.append({"id": f"crate{i}", "primitives": [{"type": "box", "dimensions": [0.02, 0.02, 0.02]}]
