@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ROBOT ?= panda
 
-.PHONY: install test serve bench bench-quick lint clean
+.PHONY: install test serve bench bench-quick soak lint clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,9 @@ bench: $(PY)
 
 bench-quick: $(PY)
 	$(PY) -m bench --quick
+
+soak: $(PY)
+	$(PY) -m bench.soak
 
 lint: $(PY)
 	$(PY) -m ruff check .
