@@ -177,7 +177,7 @@ class Core:
                     dp, dr = pose_error(kin, checker.full(q[-1]), pose_frame, pose_target)
                     if dp > req.position_tolerance or dr > req.orientation_tolerance:
                         raise PlanFailed(PlanStatus.NO_IK_SOLUTION, "final pose outside tolerance")
-                traj = [[float(ti), *map(float, qi)] for ti, qi in zip(times, q, strict=True)]
+                traj = np.column_stack([times, q]).tolist()  # rows [t, q...] as Python floats
                 return self._reply(traj, group), full(q[-1])
             if time.perf_counter() >= deadline:
                 break
