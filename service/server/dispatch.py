@@ -32,6 +32,7 @@ from . import log
 from .auth import TokenGate
 from .handlers import Answer, Handlers, reply_code
 from .offload import LARGE_BODY_BYTES, Offload, peek_request_id
+from .reply_body import with_request_id
 from .state import ServerState
 
 logger = logging.getLogger("plansidecar.dispatch")
@@ -138,17 +139,21 @@ class Dispatcher:
         except Exception:  # noqa: BLE001 - a bug answers internal_error; the server keeps serving
             logger.exception("plan handler failed")
             answer = Answer(error_reply(ErrorCode.INTERNAL_ERROR, "server"))
-        self._finish(envelope, answer.reply, request_id, received_at, {**facts, **answer.facts})
+        self._finish(envelope, answer.reply, request_id, received_at, {**facts, **answer.facts}, answer.body)
 
     def close(self) -> None:
         self._offload.close()
 
     def _finish(self, envelope: Envelope, reply: dict[str, Any], request_id: Any, received_at: float,
-                facts: dict[str, Any]) -> None:
+                facts: dict[str, Any], packed: bytes | None = None) -> None:
+        """``packed``: the reply as a worker packed it (``reply`` is then only its summary)."""
         if request_id is not None:
             reply = {**reply, "request_id": request_id}
         try:
-            body = encode(reply)
+            if packed is None:
+                body = encode(reply)
+            else:
+                body = packed if request_id is None else with_request_id(packed, request_id)
         except (TypeError, ValueError):
             logger.exception("reply not encodable")
             body = encode({**error_reply(ErrorCode.INTERNAL_ERROR, "reply_not_encodable"),

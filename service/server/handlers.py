@@ -45,6 +45,8 @@ class Answer:
     reply: dict[str, Any]
     facts: dict[str, Any] = field(default_factory=dict)
     """Extra fields for the request's log line (timings, worker, planner)."""
+    body: bytes | None = None
+    """The packed reply when a worker packed it; ``reply`` then holds only its summary."""
 
 
 class Handlers:
@@ -123,7 +125,7 @@ class Handlers:
             "worker": result.worker,
         }
         facts.update({f"core_{k}": v for k, v in result.log.items() if isinstance(v, int | float | str | bool)})
-        return Answer(result.reply, facts)
+        return Answer(result.reply, facts, result.body)
 
     def _overloaded(self) -> dict[str, Any]:
         if self._pool.stopping:

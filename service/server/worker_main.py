@@ -4,8 +4,9 @@ Messages on the pipe (pickled tuples; the pipe joins two of our own processes on
 from the network is unpickled):
 
 * worker -> server: ``("ready", RobotInfo)`` once loaded, or ``("failed", detail)`` and exit;
-  then per job ``("done", job_id, reply, end_state, log)`` or ``("error", job_id, detail)``
-  when the core raised.
+  then per job ``("done", job_id, summary, body, end_state, log)`` -- ``body`` the packed wire
+  reply (:mod:`.reply_body`), ``summary`` its ``success``/``status``/``error`` for the server --
+  or ``("error", job_id, detail)`` when the core raised.
 * server -> worker: ``("plan", job_id, epoch, PlanJob)``; ``("stop",)``.
 
 A worker ignores SIGINT and SIGTERM: the server decides when it stops (after draining) and
@@ -23,12 +24,14 @@ import traceback
 from multiprocessing.connection import Connection
 from typing import Any
 
-from plansidecar.protocol import encode
-
 from ..planning.api import PlanningCore, RobotSpec
 from . import log
+from .reply_body import pack_reply
 
 logger = logging.getLogger("plansidecar.worker")
+
+SUMMARY_KEYS = ("success", "status", "error")
+"""The reply fields the server reads (episode state, counters, log line)."""
 
 
 def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
@@ -72,10 +75,10 @@ def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
         epoch = job_epoch
         try:
             outcome = core.plan(job)
-            reply = plain(outcome.reply)
-            encode(reply)  # fail here, not in the server, if something is not wire-safe
+            body = pack_reply(outcome.reply)  # fails here, not in the server, if not wire-safe
+            summary = plain({k: outcome.reply[k] for k in SUMMARY_KEYS if k in outcome.reply})
             end_state = None if outcome.end_state is None else tuple(float(v) for v in outcome.end_state)
-            answer: tuple[Any, ...] = ("done", job_id, reply, end_state, plain(outcome.log))
+            answer: tuple[Any, ...] = ("done", job_id, summary, body, end_state, plain(outcome.log))
         except Exception as exc:  # noqa: BLE001 - one bad plan must not take the worker down
             logger.error("worker %d: plan job %d raised\n%s", index, job_id, traceback.format_exc())
             answer = ("error", job_id, type(exc).__name__)

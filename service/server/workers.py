@@ -53,7 +53,7 @@ class WorkerStartError(RuntimeError):
 @dataclass(slots=True)
 class PoolResult:
     reply: dict[str, Any]
-    """The wire reply (without request_id)."""
+    """The wire reply (without request_id); only its summary when ``body`` is set."""
     end_state: tuple[float, ...] | None = None
     log: dict[str, Any] = field(default_factory=dict)
     worker: int | None = None
@@ -61,6 +61,8 @@ class PoolResult:
     """Seconds between submit and a worker taking the job."""
     run_s: float = 0.0
     """Seconds the worker had the job."""
+    body: bytes | None = None
+    """The whole reply as the worker packed it (see :mod:`.reply_body`)."""
 
 
 @dataclass(eq=False, slots=True)
@@ -300,8 +302,8 @@ class WorkerPool:
                 return
             worker.ticket = None
             if kind == "done":
-                _, _, reply, end_state, facts = message
-                ticket.settle(PoolResult(reply, end_state, facts))
+                _, _, summary, body, end_state, facts = message
+                ticket.settle(PoolResult(summary, end_state, facts, body=body))
             else:
                 ticket.settle(PoolResult(error_reply(ErrorCode.INTERNAL_ERROR, f"planner_exception:{message[2]}")))
             self._pump()
