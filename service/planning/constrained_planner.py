@@ -69,9 +69,13 @@ class ConstrainedProblem:
         self.space.setDelta(DELTA_RAD)
         si = ob.ConstrainedSpaceInformation(self.space)
         lower, upper = g.lower, g.upper
+        get = self.space.getValueAddressAtIndex
 
+        # The closure must not reach `self`: the C++ SpaceInformation holds it, and a cycle
+        # through C++ is invisible to Python's collector, so the problem would outlive the plan
+        # (and nanobind reports it as leaked at exit).
         def valid(s: ob.State) -> bool:
-            q = self._array(s)
+            q = np.fromiter((get(s, i) for i in range(dof)), dtype=float, count=dof)
             return bool(np.all(q >= lower) and np.all(q <= upper)) and checker.state_valid(q)
 
         self._valid = valid
