@@ -30,6 +30,9 @@ from .reply_body import pack_reply
 
 logger = logging.getLogger("plansidecar.worker")
 
+WORKER_NICENESS = 10
+"""Added to a worker's nice value: the scheduler then favours the event loop ~9:1 over it."""
+
 SUMMARY_KEYS = ("success", "status", "error")
 """The reply fields the server reads (episode state, counters, log line)."""
 
@@ -39,6 +42,7 @@ def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _die_with_parent()
+    _yield_to_server()
     log.setup(log_level)
     code = 0
     try:
@@ -98,6 +102,18 @@ def plain(value: Any) -> Any:
     if hasattr(value, "item"):
         return value.item()
     return str(value)
+
+
+def _yield_to_server() -> None:
+    """Run below the server's priority, so ``ping`` and replies never wait behind busy workers.
+
+    With as many workers as cores, a busy worker otherwise holds the core the event loop needs
+    for its next wake-up (ping p99 was ~12-29 ms with two busy workers on two cores).
+    """
+    try:
+        os.nice(WORKER_NICENESS)
+    except OSError:
+        pass
 
 
 def _die_with_parent() -> None:
