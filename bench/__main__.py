@@ -1,8 +1,8 @@
 """``python -m bench``: the MotionBenchMaker benchmark, concurrency, memory, and peers.
 
 Run from the repo root with the project's venv (``make bench`` / ``make bench-quick``).
-Results go to bench/results/<date>-<machine>[-quick].json; full runs also rewrite the
-generated section of bench/RESULTS.md.
+Results go to bench/results/<date>-<machine>[-quick].json; complete runs (all suites, all
+problems, not --quick) also rewrite the generated section of bench/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -50,7 +50,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
     parser.add_argument("--check-step-rad", type=float, default=0.01,
                         help="largest joint step between states the checker tests (default 0.01 rad)")
-    parser.add_argument("--write-md", action="store_true", help="rewrite RESULTS.md even for --quick")
+    parser.add_argument("--write-md", action="store_true",
+                        help="rewrite RESULTS.md even for --quick or a partial run")
     parser.add_argument("--no-md", action="store_true", help="never rewrite RESULTS.md")
     parser.add_argument("--out", type=Path, default=None, help="results JSON path")
     parser.add_argument("--note", default="", help="a line for RESULTS.md (e.g. 'taken under load')")
@@ -171,7 +172,9 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, separators=(",", ":"), default=str))
     log(f"results: {out}")
-    if not args.no_md and (args.write_md or not args.quick):
+    # Only a complete default run replaces the tables; a partial one would drop the other suites.
+    complete = not args.quick and args.suite == "all" and args.problems is None
+    if not args.no_md and (args.write_md or complete):
         report.write(RESULTS_MD, results, out)
         log(f"tables: {RESULTS_MD}")
     print(report.summary_text(results))
