@@ -35,7 +35,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true",
                         help="10 problems per scenario, short concurrency and memory runs, no mplib "
                              "unless --peers (< 2 minutes)")
-    parser.add_argument("--suite", choices=("mbm", "concurrency", "memory", "all"), default="all")
+    parser.add_argument("--suite", choices=("mbm", "concurrency", "memory", "cartesian", "all"), default="all")
     parser.add_argument("--problems", type=int, default=None, metavar="N",
                         help="problems per scenario (default: all 100; --quick: 10)")
     parser.add_argument("--workers", type=int, default=None, help="server workers (default: the server's)")
@@ -84,7 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     plans_per_level = args.plans_per_level or (32 if args.quick else 160)
     memory_plans = args.memory_plans or (200 if args.quick else 2000)
     levels = [int(n) for n in args.levels.split(",")]
-    suites = {"mbm", "concurrency", "memory"} if args.suite == "all" else {args.suite}
+    suites = {"mbm", "concurrency", "memory", "cartesian"} if args.suite == "all" else {args.suite}
+    if args.quick:
+        suites.discard("cartesian")  # ~40 s on its own: run it with --suite cartesian
 
     accel, accel_source = acceleration_limits()
     options = CheckOptions(max_step_rad=args.check_step_rad)
@@ -165,10 +167,18 @@ def main(argv: list[str] | None = None) -> int:
                                                sample_every=max(10, memory_plans // 20),
                                                planning_time_s=args.planning_time_s)
 
+    if "cartesian" in suites:
+        from . import cartesian
+
+        log("Cartesian and constrained suite (python -m bench.cartesian)")
+        md = not args.no_md and (args.write_md or args.suite in ("all", "cartesian"))
+        cartesian.main(["--out", str(workdir / "cartesian.md")] + (["--write-md"] if md else []))
+        results["cartesian_md"] = (workdir / "cartesian.md").read_text()
+
     results["elapsed_s"] = time.time() - started
     results["targets"] = targets(results)
     out = args.out or RESULTS_DIR / f"{datetime.now():%Y-%m-%d}-{results['machine']['hostname']}" \
-                                    f"{'-quick' if args.quick else ''}.json"
+                                    f"{'-quick' if args.quick else ''}{'' if args.suite == 'all' else '-' + args.suite}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, separators=(",", ":"), default=str))
     log(f"results: {out}")

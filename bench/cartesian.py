@@ -172,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rejection", action="store_true", help="also plan the carries by rejection")
     parser.add_argument("--tolerance", type=float, default=LEVEL_TOL_RAD, help="carry tilt tolerance (rad)")
     parser.add_argument("--out", type=Path, default=None, help="write the markdown snippet here (+ .json)")
+    parser.add_argument("--write-md", action="store_true", help="put the snippet into bench/RESULTS.md")
     args = parser.parse_args(argv)
 
     from plansidecar.service.planning import RobotSpec, load_core
@@ -205,12 +206,40 @@ def main(argv: list[str] | None = None) -> int:
         records += [{"kind": "carry-rejection", "ms": ms, "success": ok} for ms, ok in rej]
     snippet = "\n".join([f"Panda, in process, seed {args.seed}, {args.problems} problems per kind, "
                          f"allowed_planning_time {PLANNING_TIME_S} s, carry tolerance {args.tolerance:g} rad, "
-                         f"`python -m bench.cartesian {' '.join(sys.argv[1:] if argv is None else argv)}`", "", *lines])
+                         f"`python -m bench.cartesian {_shown(sys.argv[1:] if argv is None else argv)}`", "", *lines])
     print(snippet)
     if args.out:
         args.out.write_text(snippet + "\n")
         args.out.with_suffix(".json").write_text(json.dumps(records, indent=1))
+    if args.write_md:
+        write_block(RESULTS_MD, snippet)
     return 0
+
+
+def _shown(argv: list[str]) -> str:
+    """The command's arguments without ``--out PATH`` (a scratch path says nothing to a reader)."""
+    shown, skip = [], False
+    for arg in argv:
+        if skip or arg == "--out":
+            skip = not skip
+            continue
+        shown.append(arg)
+    return " ".join(shown)
+
+
+RESULTS_MD = Path(__file__).resolve().parent / "RESULTS.md"
+BEGIN, END = "<!-- bench:cartesian:begin -->", "<!-- bench:cartesian:end -->"
+
+
+def write_block(path: Path, snippet: str) -> None:
+    """Replace this suite's block in RESULTS.md (appended the first time); the rest is kept."""
+    text = path.read_text() if path.exists() else ""
+    block = f"{BEGIN}\n## Cartesian paths and path constraints (issue 8)\n\n{snippet}\n{END}"
+    if BEGIN in text and END in text:
+        text = text[: text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(text)
 
 
 if __name__ == "__main__":

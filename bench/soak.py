@@ -368,9 +368,19 @@ def main(argv: list[str] | None = None) -> int:
     print(markdown(report, command))
     print(f"\nserver log: {log.name}")
     if args.json is not None:
-        args.json.write_text(json.dumps({**asdict(report), "clean": report.clean}, indent=2, default=str))
+        args.json.write_text(json.dumps(_str_keys({**asdict(report), "clean": report.clean}), indent=2, default=str))
     return 0 if report.clean else 1
 
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _str_keys(value: Any) -> Any:
+    """JSON maps need string keys; some counters here are keyed by (kind, code) tuples."""
+    if isinstance(value, dict):
+        return {(k if isinstance(k, str) else "/".join(map(str, k)) if isinstance(k, tuple) else str(k)):
+                _str_keys(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_str_keys(v) for v in value]
+    return value
