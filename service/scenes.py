@@ -139,6 +139,11 @@ def _moved(old: CollisionObject | None, move: CollisionObject) -> CollisionObjec
     return moved
 
 
+def _same_world(a: SceneSnapshot, b: SceneSnapshot) -> bool:
+    return (a.objects, a.attached, a.allowed_collisions, a.octomap) == \
+        (b.objects, b.attached, b.allowed_collisions, b.octomap)
+
+
 class SceneStore:
     """Named scenes, the least recently used evicted past ``max_scenes`` or ``max_triangles``.
 
@@ -176,6 +181,10 @@ class SceneStore:
             current = self.get(name)
         scene = apply_update(current, update, self._frames)
         self._evicted.pop(name, None)
+        if _same_world(scene, current):
+            # Agents often resend the whole world with every plan; keeping the version lets
+            # every worker reuse the collision geometry it already built for it.
+            scene = current
         self._store(scene)
         return scene
 

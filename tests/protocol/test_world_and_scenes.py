@@ -104,6 +104,16 @@ def test_every_change_gets_a_new_version_and_reads_do_not() -> None:
     assert second.version > first.version
 
 
+def test_resending_the_same_world_keeps_its_version_so_geometry_is_reused() -> None:
+    store = SceneStore(FRAMES)
+    world = {"is_diff": False, "collision_objects": [box("a"), box("b", x=0.7)]}
+    first = store.update("default", parse_world_update(world))
+    again = store.update("default", parse_world_update(world))
+    assert again.version == first.version
+    changed = store.update("default", parse_world_update({**world, "collision_objects": [box("a")]}))
+    assert changed.version > first.version
+
+
 def test_named_scenes_are_independent() -> None:
     store = SceneStore(FRAMES)
     store.update("alice", parse_world_update({"collision_objects": [box("a")]}))
