@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 README_EXAMPLE = '''\
 from plansidecar.client import PlannerClient, create_policy
@@ -17,6 +18,11 @@ policy = create_policy("moveit2", port=5556)  # drop-in for strands-robots' Move
 actions = policy.get_actions_sync({"observation.state": ready}, "reach", target_pose=[0.4, 0.2, 0.5, 0, 1, 0, 0])
 print(len(actions), "actions, last:", actions[-1])
 '''
+
+
+def test_readme_shows_exactly_this_example() -> None:
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert f"```python\n{README_EXAMPLE}```" in readme
 
 
 def test_readme_example_is_at_most_ten_lines() -> None:
