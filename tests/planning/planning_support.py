@@ -33,6 +33,24 @@ def job(core, data: dict, world: dict | None = None, seed: int = 1, start_state=
     return PlanJob(parse_plan(data), scene or scene_of(core, world), start_state, seed, budget_s)
 
 
+def row_poses(core, reply: dict, frame: int | None = None) -> list[pin.SE3]:
+    """World pose of ``frame`` (default: the default group's tip) at every trajectory row.
+
+    Computed with a fresh Pinocchio pass over the rows, not with anything the core computed.
+    """
+    kin = core.kinematics
+    group = kin.group(None)
+    frame = group.tip_frame if frame is None else frame
+    data = kin.model.createData()
+    out = []
+    for row in reply["trajectory"]:
+        q = np.array(core.info.home)
+        q[group.q_index] = row[1:]
+        pin.framesForwardKinematics(kin.model, data, q)
+        out.append(pin.SE3(data.oMf[frame]))
+    return out
+
+
 def box(obj_id: str, size: tuple[float, float, float], xyz: tuple[float, float, float]) -> dict:
     return {"id": obj_id, "primitives": [{"type": "box", "dimensions": list(size)}],
             "primitive_poses": [{"position": list(xyz), "orientation": [0, 0, 0, 1]}]}

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from planning_support import DenseChecker, box, job
+from planning_support import DenseChecker, box, job, row_poses
 
 from plansidecar.protocol import code_of
 from plansidecar.service.planning.cartesian import (
@@ -23,19 +23,6 @@ TABLE_WORLD = {"is_diff": False, "collision_objects": [TABLE]}
 DOWN = [0.0, 1.0, 0.0, 0.0]  # tool pointing down (qw, qx, qy, qz)
 
 
-def _tips(core, reply) -> list[pin.SE3]:
-    kin = core.kinematics
-    group = kin.group(None)
-    data = kin.model.createData()
-    out = []
-    for row in reply["trajectory"]:
-        q = np.array(core.info.home)
-        q[group.q_index] = row[1:]
-        pin.framesForwardKinematics(kin.model, data, q)
-        out.append(pin.SE3(data.oMf[group.tip_frame]))
-    return out
-
-
 def _distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     d = b - a
     s = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
@@ -48,7 +35,7 @@ def test_a_straight_down_approach_over_a_table_keeps_every_row_within_1_mm_of_th
     out = panda.plan(job(panda, {"joint_state": READY, "waypoints": [start, goal]}, TABLE_WORLD))
     reply = out.reply
     assert reply["success"] and reply["fraction"] == 1.0, reply["status"]
-    tips = _tips(panda, reply)
+    tips = row_poses(panda, reply)
     a, b = np.array(start[:3]), np.array(goal[:3])
     # Rows before the first waypoint travel from the ready pose to the line; from there on, all on it.
     first = next(i for i, t in enumerate(tips) if np.linalg.norm(t.translation - a) <= 1e-3)
@@ -73,7 +60,7 @@ def test_a_box_in_the_way_gives_the_achieved_prefix_with_allow_partial(panda):
     reply = out.reply
     assert reply["success"], reply["status"]
     assert 0.1 < reply["fraction"] < 0.9 and "block" in reply["stop_reason"]
-    tips = _tips(panda, reply)
+    tips = row_poses(panda, reply)
     assert tips[-1].translation[2] > 0.325  # stopped above the block's top face
     assert not DenseChecker(panda, [block]).trajectory_collides(panda, reply["trajectory"], np.array(panda.info.home))
 
@@ -92,7 +79,7 @@ def test_target_offset_in_the_base_frame_moves_along_the_base_axes(panda):
     start = [0.3, -0.6, 0.2, -2.2, 0.3, 1.8, 0.5]  # tilted tool: base and tip axes differ
     out = panda.plan(job(panda, {"joint_state": start, "target_offset": [0.05, 0.0, -0.05]}))
     assert out.reply["success"], out.reply["status"]
-    tips = _tips(panda, out.reply)
+    tips = row_poses(panda, out.reply)
     np.testing.assert_allclose(tips[-1].translation - tips[0].translation, [0.05, 0.0, -0.05], atol=1e-3)
     assert np.linalg.norm(pin.log3(tips[0].rotation.T @ tips[-1].rotation)) < 1e-2
 
@@ -101,7 +88,7 @@ def test_target_offset_in_the_tip_frame_moves_along_the_tool_axes(panda):
     start = [0.3, -0.6, 0.2, -2.2, 0.3, 1.8, 0.5]
     out = panda.plan(job(panda, {"joint_state": start, "target_offset": [0.0, 0.0, 0.05], "offset_frame": "tip"}))
     assert out.reply["success"], out.reply["status"]
-    tips = _tips(panda, out.reply)
+    tips = row_poses(panda, out.reply)
     expected = tips[0].rotation @ np.array([0.0, 0.0, 0.05])
     np.testing.assert_allclose(tips[-1].translation - tips[0].translation, expected, atol=1e-3)
     assert abs(expected[2]) < 0.049  # the tool axis really is tilted away from the base z axis

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from planning_support import DenseChecker, box, job
+from planning_support import DenseChecker, box, job, row_poses
 
 from plansidecar.protocol import code_of
 
@@ -18,20 +18,6 @@ WALL = box("wall", (0.12, 0.1, 0.25), (0.33, 0.0, 0.55))
 CARRY = {"joint_state": [-1.2, *READY[1:]], "target_joints": {"panda_joint1": 1.2}, "allowed_planning_time": 5.0}
 
 
-def _frames(core, reply, link: str) -> list[pin.SE3]:
-    kin = core.kinematics
-    group = kin.group(None)
-    frame = kin.model.getFrameId(link)
-    data = kin.model.createData()
-    out = []
-    for row in reply["trajectory"]:
-        q = np.array(core.info.home)
-        q[group.q_index] = row[1:]
-        pin.framesForwardKinematics(kin.model, data, q)
-        out.append(pin.SE3(data.oMf[frame]))
-    return out
-
-
 def _tilt(pose: pin.SE3) -> np.ndarray:
     """|rotation vector| components of the error from tool-down, about the target's axes."""
     target = pin.Quaternion(*DOWN).matrix()
@@ -43,7 +29,7 @@ def test_a_constrained_carry_around_a_wall_keeps_the_hand_level_on_every_row(pan
     out = panda.plan(job(panda, {**CARRY, "path_constraints": LEVEL}, world, seed=3, budget_s=5.0))
     reply = out.reply
     assert reply["success"], reply["status"]
-    tilts = np.array([_tilt(p) for p in _frames(panda, reply, TIP)])
+    tilts = np.array([_tilt(p) for p in row_poses(panda, reply, panda.kinematics.model.getFrameId(TIP))])
     assert np.all(tilts[:, :2] <= LEVEL_TOL)
     assert reply["trajectory"][-1][1] == 1.2
     assert not DenseChecker(panda, [WALL]).trajectory_collides(panda, reply["trajectory"], np.array(panda.info.home))
@@ -78,7 +64,7 @@ def test_a_position_box_constraint_holds_the_hand_inside_the_box_on_every_row(pa
     assert reply["success"], reply["status"]
     lo = np.array(box_c["center"]) - np.array(box_c["size"]) / 2
     hi = np.array(box_c["center"]) + np.array(box_c["size"]) / 2
-    for pose in _frames(panda, reply, TIP):
+    for pose in row_poses(panda, reply, panda.kinematics.model.getFrameId(TIP)):
         assert np.all(pose.translation >= lo - 1e-9) and np.all(pose.translation <= hi + 1e-9)
 
 
@@ -93,4 +79,4 @@ def test_a_cartesian_path_with_a_level_constraint_stays_level(panda):
     out = panda.plan(job(panda, {"joint_state": READY, "target_offset": [0.0, 0.15, -0.1], "path_constraints": LEVEL}))
     reply = out.reply
     assert reply["success"] and reply["fraction"] == 1.0, reply["status"]
-    assert all(np.all(_tilt(p)[:2] <= LEVEL_TOL) for p in _frames(panda, reply, TIP))
+    assert all(np.all(_tilt(p)[:2] <= LEVEL_TOL) for p in row_poses(panda, reply, panda.kinematics.model.getFrameId(TIP)))
