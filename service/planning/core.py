@@ -34,7 +34,7 @@ from .paths import plan_shaped, shaped
 from .planner import OmplProblem, available_planners
 from .robot_geometry import RobotGeometry, load_robot_geometry
 from .scene_geometry import World, build_world, uses_link_frames
-from .timing import TimingError, densify, sample, stop_at_corners, toppra_spline
+from .timing import TimingError, TooManyRows, densify, sample, stop_at_corners, toppra_spline
 
 DEFAULT_PLANNING_TIME_S = 1.0
 DEFAULT_SAMPLE_DT_S = 0.02
@@ -168,9 +168,7 @@ class Core:
         for attempt in range(2):
             seed = job.seed if attempt == 0 else job.seed + 1_000_003
             path, problem = self._path(checker, start, goals, req, seed, deadline, timer, problem if attempt else None)
-            t = time.perf_counter()
             rows = self._timed_rows(path, checker, vmax, amax, dt, timer)
-            timer.add("validate_s", 0.0)
             if rows is not None:
                 times, q = rows
                 if pose_target is not None:
@@ -226,10 +224,11 @@ class Core:
                 else:
                     pos, duration = stop_at_corners(path, vmax * TOPPRA_LIMIT_MARGIN, amax * TOPPRA_LIMIT_MARGIN)
                 times, q = sample(pos, duration, dt, start, goal, MAX_TRAJECTORY_ROWS)
-            except TimingError as e:
+            except TooManyRows as e:
                 timer.add("time_parameterize_s", time.perf_counter() - t)
-                if "exceed the limit" in str(e):
-                    raise PlanFailed(PlanStatus.TIME_PARAMETERIZATION_FAILED, str(e)) from None
+                raise PlanFailed(PlanStatus.TIME_PARAMETERIZATION_FAILED, str(e)) from None
+            except TimingError:
+                timer.add("time_parameterize_s", time.perf_counter() - t)
                 continue
             except Exception:  # toppra raises assorted numerical errors on degenerate paths
                 timer.add("time_parameterize_s", time.perf_counter() - t)

@@ -19,6 +19,7 @@ from .gate import gate
 from .timing import (
     TOPPRA_LIMIT_MARGIN,
     TimingError,
+    TooManyRows,
     Trajectory,
     densify,
     sample,
@@ -68,10 +69,11 @@ def timed_rows(path: np.ndarray, breaks: list[int], checker: Any, vmax: np.ndarr
                      for p in pieces]
             position, duration = _joined(parts)
             times, q = sample(position, duration, dt, path[0], path[-1], MAX_TRAJECTORY_ROWS)
-        except TimingError as e:
+        except TooManyRows:
             stage("time_parameterize_s", time.perf_counter() - t)
-            if "exceed the limit" in str(e):
-                raise
+            raise
+        except TimingError:
+            stage("time_parameterize_s", time.perf_counter() - t)
             continue
         except Exception:  # noqa: BLE001 - toppra raises assorted numerical errors on degenerate paths
             stage("time_parameterize_s", time.perf_counter() - t)

@@ -32,7 +32,11 @@ Trajectory = Callable[[np.ndarray], np.ndarray]
 
 
 class TimingError(RuntimeError):
-    pass
+    """No timing for this path; a repair (denser waypoints, stops at corners) may still find one."""
+
+
+class TooManyRows(TimingError):
+    """The motion is longer than a reply may carry at this sample_dt: no repair shortens it."""
 
 
 def _path_parameter(waypoints: np.ndarray) -> np.ndarray:
@@ -184,7 +188,7 @@ def sample(position: Trajectory, duration: float, dt: float, start: np.ndarray, 
     times = np.arange(n) * dt
     times = np.append(times, max(duration, times[-1] + 1e-6))
     if len(times) > max_rows:
-        raise TimingError(f"{len(times)} rows at sample_dt {dt} s exceed the limit of {max_rows}")
+        raise TooManyRows(f"{len(times)} rows at sample_dt {dt} s exceed the limit of {max_rows}")
     q = position(times)
     q[0] = start
     q[-1] = goal

@@ -64,3 +64,10 @@ def test_a_detour_in_a_too_short_budget_times_out(panda):
             "allowed_planning_time": 0.002}
     status = _status(panda, data, {"is_diff": False, "collision_objects": [wall]})
     assert code_of(status) == "timed_out"
+
+
+def test_a_motion_longer_than_a_reply_may_carry_is_refused_naming_the_row_limit(panda):
+    # ~2.4 rad at 0.5 % of joint1's speed, one row per millisecond: well past 10^5 rows.
+    status = _status(panda, {"target_joints": {"panda_joint1": 2.4}, "sample_dt": 0.001,
+                             "max_velocity_scaling_factor": 0.005, "max_acceleration_scaling_factor": 0.005})
+    assert code_of(status) == "time_parameterization_failed" and "exceed the limit of 100000" in status
