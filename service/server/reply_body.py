@@ -18,7 +18,7 @@ import msgpack
 def pack_reply(reply: dict[str, Any]) -> bytes:
     """``reply`` as a msgpack map, numpy arrays and scalars as lists and numbers (no request_id)."""
     return msgpack.packb({str(k): v for k, v in reply.items() if k != "request_id"},
-                         use_bin_type=True, default=_plain)
+                         use_bin_type=True, default=plain)
 
 
 def with_request_id(body: bytes, request_id: Any) -> bytes:
@@ -42,10 +42,21 @@ def with_request_id(body: bytes, request_id: Any) -> bytes:
     return header + msgpack.packb("request_id") + msgpack.packb(request_id, use_bin_type=True) + rest
 
 
-def _plain(value: Any) -> Any:
-    """msgpack's hook for what it cannot pack: numpy arrays -> lists, numpy scalars -> numbers."""
+def plain(value: Any) -> Any:
+    """Plain values for the wire and for the server process, which must not unpickle numpy.
+
+    Numpy arrays and scalars become lists and numbers; anything else that is not already plain
+    raises TypeError, so a reply that cannot cross the wire fails in the worker (an
+    ``internal_error`` with a logged traceback) instead of reaching a client as a string.
+    """
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if isinstance(value, str | bytes | bool | int | float) or value is None:
+        return value
     if hasattr(value, "tolist"):
-        return value.tolist()
+        return plain(value.tolist())
     if hasattr(value, "item"):
         return value.item()
-    return str(value)
+    raise TypeError(f"{type(value).__name__} is not a wire value")

@@ -26,7 +26,7 @@ from typing import Any
 
 from ..planning.api import PlanningCore, RobotSpec
 from . import log
-from .reply_body import pack_reply
+from .reply_body import pack_reply, plain
 
 logger = logging.getLogger("plansidecar.worker")
 
@@ -87,21 +87,6 @@ def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
             logger.error("worker %d: plan job %d raised\n%s", index, job_id, traceback.format_exc())
             answer = ("error", job_id, type(exc).__name__)
         conn.send(answer)
-
-
-def plain(value: Any) -> Any:
-    """Plain msgpack-able values (numpy arrays and scalars become lists and numbers)."""
-    if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [plain(v) for v in value]
-    if isinstance(value, str | bytes | bool | int | float) or value is None:
-        return value
-    if hasattr(value, "tolist"):
-        return plain(value.tolist())
-    if hasattr(value, "item"):
-        return value.item()
-    return str(value)
 
 
 def _yield_to_server() -> None:

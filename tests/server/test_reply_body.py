@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from plansidecar.protocol import decode
-from plansidecar.service.server.reply_body import pack_reply, with_request_id
-from plansidecar.service.server.worker_main import plain
+from plansidecar.service.server.reply_body import pack_reply, plain, with_request_id
 
 
 @pytest.mark.parametrize("entries", [0, 1, 14, 15, 16, 70_000])
@@ -31,3 +30,8 @@ def test_a_request_id_from_the_core_is_not_sent_twice() -> None:
 def test_a_body_that_is_not_a_map_is_refused() -> None:
     with pytest.raises(ValueError):
         with_request_id(msgpack.packb([1, 2]), "r")
+
+
+def test_a_value_that_is_not_a_wire_value_fails_in_the_worker_rather_than_arriving_as_a_string() -> None:
+    with pytest.raises(TypeError, match="object is not a wire value"):
+        pack_reply({"success": True, "trajectory": [object()]})
