@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numba as nb
 import numpy as np
 
-from .kernels import PackedRobot, _scratch, check_state, check_states, scan_polyline
+from .kernels import PackedRobot, _scratch, check_run, check_states, scan_polyline
 from .obstacles import PackedObstacles
 from .pair_tables import PackedTables
 
@@ -122,6 +122,8 @@ def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits):
     """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free)."""
     rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
-    n = check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0, hits, 0,
-                    False)
+    flags = np.zeros(1, np.uint8)
+    row_state = np.empty(hits.shape[0], np.int64)
+    n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flags,
+                  row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
     return min(n, hits.shape[0])

@@ -1,7 +1,7 @@
 """The compiled checks: one state, a batch of states, and polylines in bisection order.
 
-All functions are ``numba.njit(cache=True)``; the Python side calls them once per batch or
-per edge (a Python -> numba call costs ~4.5 us, one state ~1-3 us). Hits are rows
+All functions are compiled with numba (cached); the Python side calls them once per batch or
+per edge (a Python -> numba call costs ~4.5 us, one MBM Panda state ~1 us). Hits are rows
 ``(kind, a, b)``:
 
 - HIT_OBSTACLE  (0, body, obstacle): a fine sphere of ``body`` meets obstacle ``obstacle``.
@@ -18,11 +18,16 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from .jit import HOT as _HOT
 from .kinematics import body_world_poses, joint_world_poses
 from .obstacles import BOX, CAPSULE, CONE, CYLINDER, SPHERE
 
 HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = 0, 1, 2, 3
 _STACK = 512
+_CHUNK = 64
+"""States a polyline scan hands to :func:`check_run` at a time (the scan stops at a hit)."""
+
+
 
 
 class PackedRobot(NamedTuple):
@@ -46,13 +51,13 @@ class PackedRobot(NamedTuple):
     body_point: np.ndarray
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def _world(rot, pos, b, c, out):
     for a in range(3):
         out[a] = pos[b, a] + rot[b, a, 0] * c[0] + rot[b, a, 1] * c[1] + rot[b, a, 2] * c[2]
 
 
-@nb.njit(cache=True)
+@nb.njit(**_HOT)
 def _segment_dist2(px, pz, ax, az, bx, bz):
     dx, dz = bx - ax, bz - az
     t = ((px - ax) * dx + (pz - az) * dz) / (dx * dx + dz * dz)
@@ -61,7 +66,7 @@ def _segment_dist2(px, pz, ax, az, bx, bz):
     return ex * ex + ez * ez
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def primitive_hit(kind, dims, rot, pos, k, p, r):
     """Whether the ball (p, r) meets solid primitive k (exact distance point -> solid)."""
     wx, wy, wz = p[0] - pos[k, 0], p[1] - pos[k, 1], p[2] - pos[k, 2]
@@ -96,7 +101,7 @@ def primitive_hit(kind, dims, rot, pos, k, p, r):
     return True  # unknown kind: never claim "clear"
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def _in_grid(rb, b, rot, pos, p):
     """Whether world point p falls in a marked cell of body b's containment grid."""
     wx, wy, wz = p[0] - pos[b, 0], p[1] - pos[b, 1], p[2] - pos[b, 2]
@@ -113,7 +118,7 @@ def _in_grid(rb, b, rot, pos, p):
     return rb.grid_cells[rb.grid_offset[b] + (ix * ny + iy) * nz + iz] != 0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def _tree_hits_primitive(rb, ob, b, rot, pos, k, stack, c):
     """Whether some fine sphere of body b meets primitive k (descending from the root)."""
     top = 0
@@ -135,7 +140,7 @@ def _tree_hits_primitive(rb, ob, b, rot, pos, k, stack, c):
     return False
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
     """2 if some fine sphere of body a meets one of body b, 1 if only coarser spheres meet
     (the roots overlap), 0 if the roots are apart."""
@@ -176,7 +181,7 @@ def _trees_meet(rb, a, b, rot, pos, stack_a, stack_b, ca, cb):
     return roots_meet
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def _table_proves_apart(tb, p, dof):
     """Whether pair p's distance table entry at the nearest grid node is positive."""
     idx = 0
@@ -191,78 +196,100 @@ def _table_proves_apart(tb, p, dof):
     return tb.values[tb.offset[p] + idx] > 0.0
 
 
-@nb.njit(cache=True)
-def check_state(rb, ob, mask, active, pairs, tb, dof, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, stamp0, hits,
-                n_hits, first_only):
-    """Appends this state's hit rows to ``hits`` from row ``n_hits``; returns the new count.
+@nb.njit(**_HOT)
+def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first_state, hits, n_hits, state_hit,
+              hit_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, stamp0):
+    """Checks states[n, nv] in order, appending their hit rows to ``hits`` from row ``n_hits``;
+    returns the new count (may exceed ``hits``' rows: only the first fit). ``state_hit[s]`` is
+    set to 1 for each state with a hit (callers zero it), and ``hit_state[h] = s`` for its rows;
+    ``stop_at_first_state`` returns after the first such state.
 
     ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair (``active[body]`` = 0 when
-    all of the body's obstacle pairs are skipped); ``pairs[p] = (a, b)`` are
-    the body pairs checked for self-collision; ``first_only`` stops at the first hit.
+    all of the body's obstacle pairs are skipped); ``pairs[p] = (a, b)`` are the body pairs
+    checked for self-collision; ``first_only`` stops each state at its first hit row.
+    ``stamp0 + s`` must be unique per state over the life of ``owner_stamp`` (one row per
+    obstacle owner and body). The loop over states lives here, not in the callers: each call
+    of a function this size has a fixed cost comparable to checking a state.
     """
-    joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
-    body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rot, pos)
     c = stacks_c[0]
     c2 = stacks_c[1]
     cap = hits.shape[0]
     nbody = rb.body_root.shape[0]
-    for b in range(nbody):
-        if active[b] == 0:
-            continue
-        root = rb.body_root[b]
-        _world(rot, pos, b, rb.node_center[root], c)
-        r_root = rb.node_radius[root]
-        stamp = stamp0 + b
-        for g in range(ob.group_first.shape[0]):
-            dx = c[0] - ob.group_center[g, 0]
-            dy = c[1] - ob.group_center[g, 1]
-            dz = c[2] - ob.group_center[g, 2]
-            rr = r_root + ob.group_radius[g]
-            if dx * dx + dy * dy + dz * dz > rr * rr:
+    for s in range(states.shape[0]):
+        dof = states[s]
+        before = n_hits
+        joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
+        body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rot, pos)
+        done = False
+        for b in range(nbody):
+            if done:
+                break
+            if active[b] == 0:
                 continue
-            f = ob.group_first[g]
-            for k in range(f, f + ob.group_count[g]):
-                o = ob.owner[k]
-                if owner_stamp[o] == stamp or mask[o, b] == 0:
+            root = rb.body_root[b]
+            _world(rot, pos, b, rb.node_center[root], c)
+            r_root = rb.node_radius[root]
+            stamp = (stamp0 + s) * nbody + b
+            for g in range(ob.group_first.shape[0]):
+                if done:
+                    break
+                dx = c[0] - ob.group_center[g, 0]
+                dy = c[1] - ob.group_center[g, 1]
+                dz = c[2] - ob.group_center[g, 2]
+                rr = r_root + ob.group_radius[g]
+                if dx * dx + dy * dy + dz * dz > rr * rr:
                     continue
-                if not primitive_hit(ob.kind, ob.dims, ob.rot, ob.pos, k, c, r_root):
+                f = ob.group_first[g]
+                for k in range(f, f + ob.group_count[g]):
+                    o = ob.owner[k]
+                    if owner_stamp[o] == stamp or mask[o, b] == 0:
+                        continue
+                    if not primitive_hit(ob.kind, ob.dims, ob.rot, ob.pos, k, c, r_root):
+                        continue
+                    kind = -1
+                    if _tree_hits_primitive(rb, ob, b, rot, pos, k, stacks[0], c2):
+                        kind = HIT_OBSTACLE
+                    elif _in_grid(rb, b, rot, pos, ob.point[k]):
+                        kind = HIT_INSIDE
+                    if kind >= 0:
+                        owner_stamp[o] = stamp
+                        if n_hits < cap:
+                            hits[n_hits, 0] = kind
+                            hits[n_hits, 1] = b
+                            hits[n_hits, 2] = o
+                        n_hits += 1
+                        if first_only:
+                            done = True
+                            break
+        if not done:
+            for p in range(pairs.shape[0]):
+                a, b = pairs[p, 0], pairs[p, 1]
+                if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
                     continue
                 kind = -1
-                if _tree_hits_primitive(rb, ob, b, rot, pos, k, stacks[0], c2):
-                    kind = HIT_OBSTACLE
-                elif _in_grid(rb, b, rot, pos, ob.point[k]):
-                    kind = HIT_INSIDE
+                meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
+                if meet == 2:
+                    kind = HIT_SELF
+                elif meet == 1:
+                    # a body inside the other needs overlapping roots; its points then lie in the grid
+                    _world(rot, pos, a, rb.body_point[a], c)
+                    _world(rot, pos, b, rb.body_point[b], c2)
+                    if _in_grid(rb, b, rot, pos, c) or _in_grid(rb, a, rot, pos, c2):
+                        kind = HIT_SELF_INSIDE
                 if kind >= 0:
-                    owner_stamp[o] = stamp
                     if n_hits < cap:
                         hits[n_hits, 0] = kind
-                        hits[n_hits, 1] = b
-                        hits[n_hits, 2] = o
+                        hits[n_hits, 1] = a
+                        hits[n_hits, 2] = b
                     n_hits += 1
                     if first_only:
-                        return n_hits
-    for p in range(pairs.shape[0]):
-        a, b = pairs[p, 0], pairs[p, 1]
-        if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
-            continue
-        kind = -1
-        meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
-        if meet == 2:
-            kind = HIT_SELF
-        elif meet == 1:
-            # a body inside the other needs overlapping roots; its points then lie in the grid
-            _world(rot, pos, a, rb.body_point[a], c)
-            _world(rot, pos, b, rb.body_point[b], c2)
-            if _in_grid(rb, b, rot, pos, c) or _in_grid(rb, a, rot, pos, c2):
-                kind = HIT_SELF_INSIDE
-        if kind >= 0:
-            if n_hits < cap:
-                hits[n_hits, 0] = kind
-                hits[n_hits, 1] = a
-                hits[n_hits, 2] = b
-            n_hits += 1
-            if first_only:
-                return n_hits
+                        break
+        if n_hits > before:
+            state_hit[s] = 1
+            for h in range(before, min(n_hits, cap)):
+                hit_state[h] = s
+            if stop_at_first_state:
+                break
     return n_hits
 
 
@@ -280,21 +307,10 @@ def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_firs
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
     at the first state with a hit (later states stay 0 and unchecked)."""
     jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
-    n = dofs.shape[0]
-    nbody = rb.body_root.shape[0]
-    state_hit = np.zeros(n, np.uint8)
+    state_hit = np.zeros(dofs.shape[0], np.uint8)
     hit_state = np.empty(hits.shape[0], np.int64)
-    n_hits = 0
-    for s in range(n):
-        before = n_hits
-        n_hits = check_state(rb, ob, mask, active, pairs, tb, dofs[s], jr, jp, rot, pos, stacks, stacks_c, owner_stamp, s * nbody,
-                             hits, n_hits, first_only)
-        if n_hits > before:
-            state_hit[s] = 1
-            for h in range(before, min(n_hits, hits.shape[0])):
-                hit_state[h] = s
-            if stop_at_first_state:
-                break
+    n_hits = check_run(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, 0, state_hit,
+                       hit_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
     return state_hit, hit_state, min(n_hits, hits.shape[0])
 
 
@@ -339,6 +355,38 @@ def polyline_steps(waypoints, max_step):
 
 
 @nb.njit(cache=True)
+def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
+                scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states):
+    """Checks buf[:m] (a stretch of a polyline scan) in order, recording each hit state.
+    Returns (n_hits, n_states, checked, position to resume from, or -1 to go on scanning)."""
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = scratch
+    cap = hits.shape[0]
+    i = 0
+    while i < m:
+        flags[: m - i] = 0
+        before = n_hits
+        n_hits = check_run(rb, ob, mask, active, pairs, tb, buf[i:m], first_only, True, hits, n_hits, flags[: m - i],
+                           row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, checked)
+        j = -1
+        for t in range(m - i):
+            if flags[t]:
+                j = t
+                break
+        if j < 0:
+            return n_hits, n_states, checked + m - i, -1
+        checked += j + 1
+        hit_q[n_states, :] = buf[i + j]
+        hit_position[n_states] = buf_position[i + j]
+        for h in range(before, min(n_hits, cap)):
+            hit_row_state[h] = n_states
+        n_states += 1
+        if n_states >= max_hit_states:
+            return n_hits, n_states, checked, buf_position[i + j] + 1
+        i += j + 1
+    return n_hits, n_states, checked, -1
+
+
+@nb.njit(cache=True)
 def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
                   hit_q, hits):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
@@ -350,14 +398,17 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
     hit_row_state int64[]): ``hit_q[i]`` is the i-th hit state's dof vector and rows
     ``hits[:n_hit_rows]`` belong to hit states ``hit_row_state``.
     """
-    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
-    nbody = rb.body_root.shape[0]
+    scratch = _scratch(rb, ob)
     nv = waypoints.shape[1]
     steps = polyline_steps(waypoints, max_step)
     total = (1 if include_first else 0) + steps.sum()
     hit_position = np.empty(max_hit_states, np.int64)
     hit_row_state = np.empty(hits.shape[0], np.int64)
-    q = np.empty(nv)
+    row_state = np.empty(hits.shape[0], np.int64)
+    buf = np.empty((_CHUNK, nv))
+    buf_position = np.empty(_CHUNK, np.int64)
+    flags = np.zeros(_CHUNK, np.uint8)
+    m = 0
     n_states = 0
     n_hits = 0
     position = 0
@@ -382,23 +433,25 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
                 continue
             if s == -1:
                 for j in range(nv):
-                    q[j] = waypoints[0, j]
+                    buf[m, j] = waypoints[0, j]
             else:
                 t = order[i] / n
                 for j in range(nv):
-                    q[j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
-            before = n_hits
-            n_hits = check_state(rb, ob, mask, active, pairs, tb, q, jr, jp, rot, pos, stacks, stacks_c, owner_stamp,
-                                 checked * nbody, hits, n_hits, first_only)
-            checked += 1
+                    buf[m, j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
+            buf_position[m] = position
+            m += 1
             position += 1
-            if n_hits > before:
-                for j in range(nv):
-                    hit_q[n_states, j] = q[j]
-                hit_position[n_states] = position - 1
-                for h in range(before, min(n_hits, hits.shape[0])):
-                    hit_row_state[h] = n_states
-                n_states += 1
-                if n_states >= max_hit_states:
-                    return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
+            if m == _CHUNK:
+                n_hits, n_states, checked, stop = _scan_chunk(
+                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
+                    scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
+                m = 0
+                if stop >= 0:
+                    return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
+    if m:
+        n_hits, n_states, checked, stop = _scan_chunk(
+            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
+            scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
+        if stop >= 0:
+            return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
     return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state

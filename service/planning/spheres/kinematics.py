@@ -17,6 +17,8 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from .jit import HOT
+
 JOINT_ROOT = 0
 JOINT_REVOLUTE = 1
 JOINT_PRISMATIC = 2
@@ -96,7 +98,7 @@ def dof_from_pinocchio_q(tree: JointTree, q: np.ndarray) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True, fastmath=False)
+@nb.njit(inline="always", **HOT)
 def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, out_pos):
     """World rotation [J,3,3] and position [J,3] of every joint frame for one dof vector."""
     for a in range(3):
@@ -153,7 +155,7 @@ def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, ou
             out_pos[i, 2] = t2 + x * (r20 * ux + r21 * uy + r22 * uz)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always", **HOT)
 def body_world_poses(joint_rot, joint_pos, body_joint, body_placement, out_rot, out_pos):
     """World pose of every collision body (geometry) from its joint's pose and placement."""
     for k in range(body_joint.shape[0]):
