@@ -86,10 +86,17 @@ def _rows(value: Any, reply: Any) -> list[list[float]]:
         raise _broken(reply, f"'trajectory' must be a list of rows, got {type(value).__name__}")
     rows = []
     for i, row in enumerate(value):
-        if not isinstance(row, list) or not all(_is_number(v) for v in row):
+        kinds = set(map(type, row)) if isinstance(row, list) else None  # one C-level pass per row
+        if kinds is not None and kinds <= _FLOAT:
+            rows.append(list(row))
+        elif kinds is not None and all(_is_number(v) for v in row):
+            rows.append([float(v) for v in row])
+        else:
             raise _broken(reply, f"trajectory row {i} is not a list of numbers")
-        rows.append([float(v) for v in row])
     return rows
+
+
+_FLOAT = {float}
 
 
 def _names(value: Any, reply: Any) -> list[str]:

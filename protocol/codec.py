@@ -44,16 +44,21 @@ def decode(body: bytes, max_bytes: int = MAX_MESSAGE_BYTES) -> Any:
 
 
 def _check_depth(value: Any) -> None:
-    """Iterative depth check: a recursive walk could itself be driven into RecursionError."""
+    """Iterative depth check: a recursive walk could itself be driven into RecursionError.
+
+    msgpack yields only dicts and lists as containers; a container's children are typed in
+    one C-level pass (``map(type, ...)``), so a trajectory's rows of floats cost little."""
     stack: list[tuple[Any, int]] = [(value, 1)]
     while stack:
         item, depth = stack.pop()
-        if isinstance(item, dict):
-            children = item.values()
-        elif isinstance(item, list):
+        if type(item) is dict:
+            children: Any = item.values()
+        elif type(item) is list:
             children = item
         else:
             continue
-        if depth > MAX_NESTING:
-            raise ProtocolError(ErrorCode.MALFORMED, f"nesting deeper than {MAX_NESTING}")
-        stack.extend((child, depth + 1) for child in children if isinstance(child, dict | list))
+        kinds = set(map(type, children))
+        if dict in kinds or list in kinds:
+            if depth >= MAX_NESTING:
+                raise ProtocolError(ErrorCode.MALFORMED, f"nesting deeper than {MAX_NESTING}")
+            stack.extend((child, depth + 1) for child in children if type(child) is dict or type(child) is list)

@@ -44,4 +44,6 @@ def fields(values: Mapping[str, Any]) -> str:
 
 
 def request_line(values: Mapping[str, Any]) -> None:
-    logging.getLogger(REQUEST_LOGGER).info("request %s", fields(values))
+    logger = logging.getLogger(REQUEST_LOGGER)
+    if logger.isEnabledFor(logging.INFO):  # formatting a plan's line costs ~0.1 ms of the event loop
+        logger.info("request %s", fields(values))
