@@ -2,7 +2,7 @@
 
 A plan goes through these stages, each timed in the reply's ``timings`` (seconds):
 ``setup_s`` (start state, scene geometry, checks of start and goal), ``ik_s`` (pose goals),
-``plan_s`` (OMPL, skipped when the straight motion is free), ``simplify_s``,
+``plan_s`` (OMPL, skipped when the straight motion is free), ``simplify_s`` (:mod:`.shortcut`),
 ``time_parameterize_s`` and ``validate_s`` (the gate and any repair, see :mod:`.gate`).
 
 Repair ladder when the gate refuses the timed trajectory: the spline through the path
@@ -34,6 +34,7 @@ from .paths import plan_shaped, shaped
 from .planner import OmplProblem, available_planners
 from .robot_geometry import RobotGeometry, load_robot_geometry
 from .scene_geometry import World, build_world, uses_link_frames
+from .shortcut import shortcut
 from .timing import TimingError, TooManyRows, densify, sample, stop_at_corners, toppra_spline
 
 DEFAULT_PLANNING_TIME_S = 1.0
@@ -46,7 +47,7 @@ START_TOLERANCE_RAD = 1e-3
 """A start this close outside a joint limit is clamped onto it (encoders read slightly past limits)."""
 SIMPLIFY_BUDGET_RAD = float(os.environ.get("PLANSIDECAR_SIMPLIFY_BUDGET_RAD", "20"))
 """Work slice of the path simplifier: the motions it may check add up to this (largest joint
-change of each, radians; ~1 ms per 5 rad here). Shorter paths vs latency."""
+change of each, radians; well under 1 ms per 5 rad here). Shorter paths vs latency."""
 TIMING_LADDER: tuple[tuple[str, int], ...] = (("spline", 1), ("spline", 2), ("spline", 4), ("corners", 1))
 """Timings tried in turn until one passes the gate: a spline through the path densified x1,
 x2, x4 (denser hugs the checked segments), then the polyline stopping at each corner."""
@@ -205,7 +206,7 @@ class Core:
                 raise PlanFailed(PlanStatus.TIMED_OUT, f"{req.planner_id} found no path in {remaining * 0.8:.3f} s")
             raise PlanFailed(PlanStatus.PLANNING_FAILED, f"{req.planner_id} found no path")
         t = time.perf_counter()
-        path = problem.simplify(result.path, max(0.0, (deadline - t) * 0.5), SIMPLIFY_BUDGET_RAD)
+        path = shortcut(checker, result.path, t + max(0.0, (deadline - t) * 0.5), SIMPLIFY_BUDGET_RAD)
         timer.add("simplify_s", time.perf_counter() - t)
         return path, problem
 

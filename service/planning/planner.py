@@ -5,7 +5,7 @@ The planner knows nothing about geometry: it asks a :class:`~.checker.Checker` a
 ``ob.MotionValidator``, so OMPL's own L2 resolution is never used).
 
 Reproducibility: OMPL draws every RNG's seed from one process-wide seed generator. Calling
-``ompl.util.RNG.setSeed(seed)`` before building a fresh space, planner and simplifier re-seeds
+``ompl.util.RNG.setSeed(seed)`` before building a fresh space and planner re-seeds
 that generator (OMPL logs an error that it "already started", which is silenced here because
 the fresh objects *are* seeded from it), so the same seed and problem give the same path in a
 fresh or a reused core. Planners whose result depends on wall-clock time (PRM grows its
@@ -47,22 +47,10 @@ class _EdgeValidator(ob.MotionValidator):
         super().__init__(si)
         self._checker = checker
         self._range = range(dof)
-        self.budget_rad = float("inf")
-        self.deadline = float("inf")
-        """Once the motions checked add up to ``budget_rad`` (largest joint change of each), or
-        perf_counter() passes ``deadline``, every motion is refused: a slice of work for OMPL
-        calls that take no time limit (the simplifier). Refusing is always safe, it only keeps
-        a path longer; the work budget keeps results reproducible, the deadline bounds time."""
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         r = self._range
-        a = np.array([s1[i] for i in r])
-        b = np.array([s2[i] for i in r])
-        if self.budget_rad != float("inf"):
-            self.budget_rad -= float(np.max(np.abs(b - a)))
-            if self.budget_rad < 0 or time.perf_counter() > self.deadline:
-                return False
-        return self._checker.motion_valid(a, b)
+        return self._checker.motion_valid(np.array([s1[i] for i in r]), np.array([s2[i] for i in r]))
 
 
 @dataclass(slots=True)
@@ -144,32 +132,6 @@ class OmplProblem:
         if np.max(np.abs(end - path[-1])) < 1e-6:
             path[-1] = end
         return PlanResult(path, "exact", plan_s)
-
-    def simplify(self, path: np.ndarray, time_s: float, budget_rad: float = float("inf")) -> np.ndarray:
-        """reduceVertices, ropeShortcutPath, reduceVertices (cheaper than simplifyMax for ~5 %
-        longer paths), within ``time_s`` and ``budget_rad`` of checked motion (see
-        _EdgeValidator): past either every shortcut is refused, so the path returned is the best
-        found so far (each step only ever replaces checked segments)."""
-        if len(path) <= 2 or time_s <= 0:
-            return path
-        geo = og.PathGeometric(self.si)
-        for q in path:
-            geo.append(self._state(q))
-        simplifier = og.PathSimplifier(self.si)
-        deadline = time.perf_counter() + time_s
-        self._validator.deadline = deadline
-        self._validator.budget_rad = budget_rad
-        try:
-            simplifier.reduceVertices(geo)
-            if time.perf_counter() < deadline:
-                simplifier.ropeShortcutPath(geo)
-            if time.perf_counter() < deadline:
-                simplifier.reduceVertices(geo)
-        finally:
-            self._validator.deadline = self._validator.budget_rad = float("inf")
-        out = self._to_array(geo)
-        out[0], out[-1] = path[0], path[-1]
-        return out
 
 
 def make_planner(planner_id: str, si: ob.SpaceInformation) -> ob.Planner:
