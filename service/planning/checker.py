@@ -38,6 +38,9 @@ from .scene_geometry import World
 
 MAX_JOINT_STEP_RAD = 0.01
 """Largest joint change (any joint, radians) between two states checked along a motion."""
+PATH_HIT_BATCH = 16
+"""Prefilter hits taken per scan of a whole path: a timed path hugging an obstacle has ~25 near
+misses (sphere hit, exact check clear) per gate check here; a path rarely collides."""
 
 
 class Prefilter(Protocol):
@@ -71,6 +74,11 @@ class ScanningPrefilter(Prefilter, Protocol):
                            start: int = 0) -> PrefilterHit | None:
         """Polyline through rows (linear between them, states <= max_step_rad apart per joint):
         row 0 if ``include_first``, then per segment its end, then its interior middle first."""
+        ...
+
+    def polyline_hits(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool, start: int,
+                      max_hits: int) -> tuple[list[PrefilterHit], int]:
+        """Up to ``max_hits`` hits of one such scan in order, and the position after the last."""
         ...
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> PrefilterHit | None:
@@ -193,9 +201,17 @@ class Checker:
                 return True  # k < 0: a pair the world does not list cannot be cleared here
         return False
 
-    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool) -> bool:
+    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool, batch: int = 1) -> bool:
+        """``batch`` > 1: take up to that many sphere hits per scan (for polylines expected free)."""
         scanner = self._scanner
         position = 0
+        if batch > 1:
+            while True:
+                hits, position = scanner.polyline_hits(rows_full, MAX_JOINT_STEP_RAD, include_first, position, batch)
+                if not hits:
+                    return True
+                if any(self._confirms(hit) for hit in hits):
+                    return False
         while True:
             hit = scanner.first_polyline_hit(rows_full, MAX_JOINT_STEP_RAD, include_first, position)
             if hit is None:
@@ -265,7 +281,7 @@ class Checker:
         """Every straight segment between consecutive rows, and the first row."""
         path = np.asarray(path, dtype=float)
         if self._scanner is not None:
-            return self._polyline_valid(self._full_batch(path), True)
+            return self._polyline_valid(self._full_batch(path), True, PATH_HIT_BATCH)
         parts = [path[:1]] + [edge_states(path[i], path[i + 1]) for i in range(len(path) - 1)]
         return self.states_valid(np.concatenate(parts))
 

@@ -66,13 +66,13 @@ class SpherePrefilter:
         self._hit_q = np.empty((1, checker.nv))
         self._cap = len(checker._hits)
 
-    def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int) -> SphereHit:
+    def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int, complete: bool | None = None) -> SphereHit:
         kind = rows[:, 0]
         ids = self.pair_table[kind & 1, rows[:, 1], rows[:, 2]]
         contained = kind >= HIT_INSIDE
         cpairs = np.array(self.geometry_pairs(rows[contained]), np.int64).reshape(-1, 2) if contained.any() \
             else _NO_PAIRS
-        return SphereHit(q, ids, cpairs, len(rows) < self._cap, next_position)
+        return SphereHit(q, ids, cpairs, len(rows) < self._cap if complete is None else complete, next_position)
 
     def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
                            start: int = 0) -> SphereHit | None:
@@ -85,6 +85,22 @@ class SpherePrefilter:
         if n_states == 0:
             return None
         return self._hit(self._hit_q[0].copy(), c._hits[:n_rows], int(nxt))
+
+    def polyline_hits(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool, start: int,
+                      max_hits: int) -> tuple[list[SphereHit], int]:
+        """Like :meth:`first_polyline_hit`, but up to ``max_hits`` hit states from one scan, in
+        checking order, and the position after the last one (the polyline's end when fewer
+        were found). For polylines expected free (a timed path), where most hits are near
+        misses the exact check clears: one compiled call instead of one per hit."""
+        c = self.checker
+        w = np.ascontiguousarray(rows_q, np.float64)
+        hit_q = np.empty((max_hits, c.nv))
+        nxt, n_states, n_rows, _total, positions, row_state = flat.scan_polyline_flat(
+            *c._flat, w, float(max_step_rad), include_first, start, max_hits, False, hit_q, c._hits)
+        rows, owner = c._hits[:n_rows], row_state[:n_rows]
+        complete = n_rows < self._cap  # an overflow may have cut any of the states' rows short
+        return [self._hit(hit_q[k].copy(), rows[owner == k], int(positions[k]) + 1, complete)
+                for k in range(n_states)], int(nxt)
 
     def state_hit(self, q_full: np.ndarray) -> SphereHit | None:
         """The hit of one state ``q_full[nq]`` (float64, contiguous), None when certainly free."""
