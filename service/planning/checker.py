@@ -6,7 +6,8 @@ A motion between two group states ``qa -> qb`` (straight in joint space) is coll
 when every state on it at a joint-space spacing of at most ``MAX_JOINT_STEP_RAD`` = 0.01 rad
 in every joint (L-infinity), plus ``qb`` itself, is free of contact between the checked pairs
 (:mod:`.scene_geometry`): link meshes against each other, link convex hulls against world
-objects, attached objects against both. (Every state is first checked with hulls for the self
+objects, attached objects against both, where bodies closer than ``EXACT_MARGIN_M`` (50 um)
+count as touching. (Every state is first checked with hulls for the self
 pairs too; only states where hulls touch are decided by the meshes.) The check is discrete: between two checked states no
 point of the robot moves further than ``0.01 rad x sum_i r_i`` where ``r_i`` is the largest
 distance of any collision vertex from joint ``i`` (reported per group as
@@ -38,6 +39,12 @@ from .scene_geometry import World
 
 MAX_JOINT_STEP_RAD = 0.01
 """Largest joint change (any joint, radians) between two states checked along a motion."""
+EXACT_MARGIN_M = 5e-5
+"""The exact (coal) check reports contact below this distance, not only at overlap. Near a
+graze, GJK answers to its tolerance (1e-6 m) and its answer can flip between two calls on the
+same state (seen: a hull 2 um into a cylinder passed the gate once, failed it the next
+time, and the referee's meshes touched there). The sphere trees prove a distance above
+their 1e-4 m margin, so a state they clear is clear at this margin too."""
 PATH_HIT_BATCH = 16
 """Prefilter hits taken per scan of a whole path: a timed path hugging an obstacle has ~25 near
 misses (sphere hit, exact check clear) per gate check here; a path rarely collides."""
@@ -131,7 +138,7 @@ class Checker:
         self.prefilter = prefilter
         self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
         self._data = self.model.createData()
-        self._gdata = pin.GeometryData(world.geometry)
+        self._gdata = _exact_data(world.geometry)
         self.states_checked = 0
 
     @property
@@ -157,7 +164,7 @@ class Checker:
 
     @cached_property
     def _fast_manager(self) -> Any:
-        self._fast_gdata = pin.GeometryData(self.world.fast)
+        self._fast_gdata = _exact_data(self.world.fast)
         return pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, self.world.fast, self._fast_gdata)
 
     @cached_property
@@ -294,6 +301,13 @@ class Checker:
             if res.isCollision():
                 return self.world.pair_names[k]
         return None
+
+
+def _exact_data(geometry: pin.GeometryModel) -> pin.GeometryData:
+    data = pin.GeometryData(geometry)
+    n = geometry.ngeoms
+    data.setSecurityMargins(geometry, np.full((n, n), EXACT_MARGIN_M), True, True)
+    return data
 
 
 def max_point_step(kin: Kinematics, world: World, group: Group) -> float:

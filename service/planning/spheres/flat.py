@@ -84,7 +84,7 @@ def unpack(f, i, u, layout, sf, si, su, slayout):
                      _v1(u, layout, 16), _v2(f, layout, 17))
     k = 18
     tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
-                      _v2(i, layout, k + 4), _v1(f, layout, k + 5))
+                      _v2(i, layout, k + 4), _v1(u, layout, k + 5))
     pairs = _v2(i, layout, 24)
     ob = PackedObstacles(_v1(si, slayout, 0), _v2(sf, slayout, 1), _v3(sf, slayout, 2), _v2(sf, slayout, 3),
                          _v1(si, slayout, 4), _v2(sf, slayout, 5), _v1(si, slayout, 6), _v1(si, slayout, 7),

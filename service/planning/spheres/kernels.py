@@ -193,7 +193,7 @@ def _table_proves_apart(tb, p, dof):
             if i < 0 or i >= tb.size[p, k]:
                 return False  # outside the tabulated range (beyond the joint limits)
         idx = idx * tb.size[p, k] + i
-    return tb.values[tb.offset[p] + idx] > 0.0
+    return tb.values[tb.offset[p] + idx] != 0
 
 
 @nb.njit(**_HOT)
