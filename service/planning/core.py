@@ -5,10 +5,10 @@ A plan goes through these stages, each timed in the reply's ``timings`` (seconds
 ``plan_s`` (OMPL, skipped when the straight motion is free), ``simplify_s`` (:mod:`.shortcut`),
 ``time_parameterize_s`` and ``validate_s`` (the gate and any repair, see :mod:`.gate`).
 
-Repair ladder when the gate refuses the timed trajectory: the spline through the path
-densified x2, then x4 (a denser spline hugs the checked segments), then the polyline with a
-stop at every corner (exactly on the checked segments), then one replan with a fresh seed.
-Nothing that fails the gate is ever returned.
+Timing, then the repair ladder while the gate refuses the timed trajectory: a spline through
+the path densified x2 (a midpoint on every segment), then x4 (a denser spline hugs the checked
+segments), then the polyline with a stop at every corner (exactly on the checked segments),
+then one replan with a fresh seed. Nothing that fails the gate is ever returned.
 """
 
 from __future__ import annotations
@@ -48,9 +48,11 @@ START_TOLERANCE_RAD = 1e-3
 SIMPLIFY_BUDGET_RAD = float(os.environ.get("PLANSIDECAR_SIMPLIFY_BUDGET_RAD", "20"))
 """Work slice of the path simplifier: the motions it may check add up to this (largest joint
 change of each, radians; well under 1 ms per 5 rad here). Shorter paths vs latency."""
-TIMING_LADDER: tuple[tuple[str, int], ...] = (("spline", 1), ("spline", 2), ("spline", 4), ("corners", 1))
-"""Timings tried in turn until one passes the gate: a spline through the path densified x1,
-x2, x4 (denser hugs the checked segments), then the polyline stopping at each corner."""
+TIMING_LADDER: tuple[tuple[str, int], ...] = (("spline", 2), ("spline", 4), ("corners", 1))
+"""Timings tried in turn until one passes the gate. The spline through the bare shortcut path
+failed the gate on about half the MBM problems (it bulges at the corners the shortcuts leave
+next to obstacles), so timing starts densified x2: A/B on the 300, TOPP-RA + gate median
+2.2 -> 1.7 ms for motions +0.4 % (median) / +1.7 % (mean) longer."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
