@@ -31,6 +31,9 @@ max_velocity_scaling_factor, max_acceleration_scaling_factor, sample_dt (s), sce
 position_tolerance (m), orientation_tolerance (rad), and the Cartesian-path keys."""
 
 
+_PLAIN_SCALARS = frozenset({str, bytes, bool, int, float, type(None)})
+
+
 def plain(value: Any, _depth: int = 0) -> Any:
     """``value`` as msgpack-ready builtins: tuples to lists, numpy arrays and scalars via tolist().
 
@@ -38,6 +41,13 @@ def plain(value: Any, _depth: int = 0) -> Any:
     """
     if _depth > MAX_NESTING:
         raise InvalidRequestError("invalid_request", f"nesting deeper than {MAX_NESTING}")
+    kind = type(value)
+    if kind in _PLAIN_SCALARS:  # exact types first: a world is hundreds of floats
+        return value
+    if kind is dict:
+        return {k: plain(v, _depth + 1) for k, v in value.items()}
+    if kind is list:
+        return [plain(v, _depth + 1) for v in value]
     if isinstance(value, str | bytes | bool | int | float) or value is None:
         return value
     if isinstance(value, Mapping):
