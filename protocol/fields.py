@@ -33,7 +33,8 @@ def fail(field: str, problem: str, code: str = _INVALID) -> ProtocolError:
 
 def number(value: Any, field: str, *, code: str = _INVALID) -> float:
     """A finite int or float (bool refused: True is not a joint angle)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    kind = type(value)
+    if kind is not float and kind is not int and (isinstance(value, bool) or not isinstance(value, int | float)):
         raise fail(field, f"expected a number, got {type(value).__name__}", code)
     result = float(value)
     if not math.isfinite(result):
@@ -64,7 +65,13 @@ def number_list(value: Any, field: str, *, length: int | None = None, max_len: i
         raise fail(field, f"expected {length} numbers, got {len(value)}", code)
     if len(value) > max_len:
         raise fail(field, f"more than {max_len} values", code)
-    return [number(v, f"{field}[{i}]", code=code) for i, v in enumerate(value)]
+    out = []
+    for i, v in enumerate(value):
+        if type(v) is float and v - v == 0.0:  # finite (inf - inf and nan are nan): most values
+            out.append(v)
+        else:  # names the element only when it is refused or needs converting
+            out.append(number(v, f"{field}[{i}]", code=code))
+    return out
 
 
 def name(value: Any, field: str, pattern: re.Pattern[str] = NAME_PATTERN, *, code: str = _INVALID) -> str:
