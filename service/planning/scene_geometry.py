@@ -44,6 +44,16 @@ class World:
     robot_bodies: int
     """Objects before this index are robot meshes (self pairs); hulls follow them."""
     has_world: bool
+    pairs: np.ndarray | None = None
+    """int64[P, 2]: ``geometry.collisionPairs`` as (first, second) rows, in their order (reading
+    them one by one through the bindings costs ~60 us per scene)."""
+
+    @property
+    def pair_array(self) -> np.ndarray:
+        if self.pairs is None or len(self.pairs) != len(self.geometry.collisionPairs):  # pairs added later
+            self.pairs = np.array([(int(p.first), int(p.second)) for p in self.geometry.collisionPairs],
+                                  np.int64).reshape(-1, 2)
+        return self.pairs
 
     @cached_property
     def fast(self) -> pin.GeometryModel:
@@ -52,15 +62,14 @@ class World:
         fast = pin.GeometryModel()
         for o in self.geometry.geometryObjects:
             fast.addGeometryObject(o)
-        for p in self.geometry.collisionPairs:
-            i, j = int(p.first), int(p.second)
+        for i, j in self.pair_array.tolist():
             fast.addCollisionPair(pin.CollisionPair(i + n if i < n else i, j + n if j < n else j))
         return fast
 
     @cached_property
     def pair_names(self) -> list[tuple[str, str]]:
         """Per collision pair: the two body names."""
-        return [(self.names[int(p.first)], self.names[int(p.second)]) for p in self.geometry.collisionPairs]
+        return [(self.names[i], self.names[j]) for i, j in self.pair_array.tolist()]
 
 
 def to_se3(pose: Pose) -> pin.SE3:
@@ -174,4 +183,7 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             active &= ~(((ids[:, None] == ia) & (ids[None, :] == ib)) | ((ids[:, None] == ib) & (ids[None, :] == ia)))
     active |= active.T
     gm.setCollisionPairs(active, True)
-    return World(gm, names, n, bool(world_ids or attached_ids))
+    pairs = np.argwhere(np.triu(active, 1)).astype(np.int64)  # the order setCollisionPairs adds them in
+    if len(pairs) != len(gm.collisionPairs):
+        pairs = None  # not the layout assumed: World reads them from the model instead
+    return World(gm, names, n, bool(world_ids or attached_ids), pairs)

@@ -29,7 +29,7 @@ def pack(arrays: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarr
     layout = np.zeros((len(arrays), 5), np.int64)
     for k, a in enumerate(arrays):
         a = np.asarray(a)
-        buf = _U if a.dtype == np.uint8 else _I if np.issubdtype(a.dtype, np.integer) else _F
+        buf = _U if a.dtype == np.uint8 else _I if a.dtype.kind in "iu" else _F
         shape = list(a.shape) + [1] * (3 - a.ndim)
         layout[k] = (buf, sizes[buf], *shape)
         parts[buf].append(a.ravel())

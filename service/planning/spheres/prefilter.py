@@ -173,7 +173,7 @@ class SpherePrefilterFactory:
 
     def __call__(self, kinematics: Any, world: Any) -> SpherePrefilter | None:
         try:
-            return self.build(kinematics.model, world.geometry, int(world.robot_bodies))
+            return self.build(kinematics.model, world.geometry, int(world.robot_bodies), world.pair_array)
         except (UnsupportedObstacle, UnsupportedGeometry, ValueError) as e:
             self.last_error = str(e)
             return None
@@ -192,12 +192,15 @@ class SpherePrefilterFactory:
                 model, robot_only, mesh_pairs, self.table_step_rad, self.cache_dir)
         return tables
 
-    def build(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int) -> SpherePrefilter:
+    def build(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int,
+              pair_array: np.ndarray | None = None) -> SpherePrefilter:
         """``geometry`` as the core's World lays it out: ``n_meshes`` robot meshes, their
-        ``n_meshes`` hulls, then world objects and attached objects (any order)."""
+        ``n_meshes`` hulls, then world objects and attached objects (any order).
+        ``pair_array``: its collision pairs as rows, if the caller has them."""
         n_robot = 2 * n_meshes
         objects = geometry.geometryObjects
-        pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
+        pairs = [tuple(p) for p in pair_array.tolist()] if pair_array is not None else \
+            [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
         moving = set(range(n_robot)) | {i for i in range(n_robot, geometry.ngeoms) if objects[i].parentJoint != 0}
         for i, j in pairs:
             if i not in moving and j not in moving:
