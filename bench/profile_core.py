@@ -13,6 +13,7 @@ import argparse
 import statistics
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 from . import inprocess
@@ -23,35 +24,20 @@ def _instrument(counts: Counter) -> None:
     """Count every compiled scan and state check the checker makes (they are its only kernels)."""
     from plansidecar.service.planning.spheres import flat, prefilter
 
-    scan, state, states = flat.scan_polyline_flat, flat.state_hits_flat, flat.check_states_flat
+    def counted(kernel: Callable[..., Any], states_of: Callable[[tuple, Any], int]) -> Callable[..., Any]:
+        def call(*args: Any) -> Any:
+            t = time.perf_counter()
+            out = kernel(*args)
+            counts["kernel_s"] += time.perf_counter() - t
+            counts["calls"] += 1
+            counts["states"] += states_of(args, out)
+            return out
+        return call
 
-    def timed_scan(*args: Any) -> Any:
-        t = time.perf_counter()
-        out = scan(*args)
-        counts["kernel_s"] += time.perf_counter() - t
-        counts["calls"] += 1
-        counts["states"] += int(out[0]) - int(args[11])  # positions scanned from `start`
-        return out
-
-    def timed_state(*args: Any) -> Any:
-        t = time.perf_counter()
-        out = state(*args)
-        counts["kernel_s"] += time.perf_counter() - t
-        counts["calls"] += 1
-        counts["states"] += 1
-        return out
-
-    def timed_states(*args: Any) -> Any:
-        t = time.perf_counter()
-        out = states(*args)
-        counts["kernel_s"] += time.perf_counter() - t
-        counts["calls"] += 1
-        counts["states"] += len(args[8])
-        return out
-
-    prefilter.flat.scan_polyline_flat = timed_scan
-    prefilter.flat.state_hits_flat = timed_state
-    prefilter.flat.check_states_flat = timed_states
+    # a scan reports the position it stopped at; it began at `start` (argument 11)
+    prefilter.flat.scan_polyline_flat = counted(flat.scan_polyline_flat, lambda a, out: int(out[0]) - int(a[11]))
+    prefilter.flat.state_hits_flat = counted(flat.state_hits_flat, lambda a, out: 1)
+    prefilter.flat.check_states_flat = counted(flat.check_states_flat, lambda a, out: len(a[8]))
 
 
 def main(argv: list[str] | None = None) -> None:

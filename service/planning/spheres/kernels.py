@@ -196,6 +196,16 @@ def _table_proves_apart(tb, p, dof):
     return tb.values[tb.offset[p] + idx] != 0
 
 
+@nb.njit(inline="always", **_HOT)
+def _record(hits, n_hits, kind, a, b):
+    """Row ``n_hits`` of ``hits`` := (kind, a, b) if it fits; the new count either way."""
+    if n_hits < hits.shape[0]:
+        hits[n_hits, 0] = kind
+        hits[n_hits, 1] = a
+        hits[n_hits, 2] = b
+    return n_hits + 1
+
+
 @nb.njit(**_HOT)
 def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first_state, hits, n_hits, state_hit,
               hit_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, stamp0):
@@ -253,11 +263,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
                         kind = HIT_INSIDE
                     if kind >= 0:
                         owner_stamp[o] = stamp
-                        if n_hits < cap:
-                            hits[n_hits, 0] = kind
-                            hits[n_hits, 1] = b
-                            hits[n_hits, 2] = o
-                        n_hits += 1
+                        n_hits = _record(hits, n_hits, kind, b, o)
                         if first_only:
                             done = True
                             break
@@ -277,11 +283,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
                     if _in_grid(rb, b, rot, pos, c) or _in_grid(rb, a, rot, pos, c2):
                         kind = HIT_SELF_INSIDE
                 if kind >= 0:
-                    if n_hits < cap:
-                        hits[n_hits, 0] = kind
-                        hits[n_hits, 1] = a
-                        hits[n_hits, 2] = b
-                    n_hits += 1
+                    n_hits = _record(hits, n_hits, kind, a, b)
                     if first_only:
                         break
         if n_hits > before:
