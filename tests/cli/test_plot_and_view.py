@@ -126,9 +126,16 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shuti
 def test_view_page_plays_in_a_headless_browser(traj_json: Path, tmp_path: Path) -> None:
     out = tmp_path / "view.html"
     assert main(["view", str(traj_json), "-o", str(out)]) == 0
-    # --dump-dom prints the page after its script ran for 1.5 s of virtual time.
-    proc = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu",
-                           f"--user-data-dir={tmp_path / 'chrome'}", "--virtual-time-budget=1500", "--dump-dom",
-                           out.as_uri()], capture_output=True, text=True, timeout=90)
-    clock = re.search(r'<span id="clock">t = ([0-9.]+) / 2\.00 s +\(frame (\d+)/121\)</span>', proc.stdout)
-    assert clock, "the script did not run: " + proc.stdout[-500:] + proc.stderr[-500:]
+    # --dump-dom prints the page after its script ran for 1.5 s of virtual time. Headless
+    # chromium now and then dumps before the script ran (1 run in ~6 here): up to 3 tries.
+    pattern = re.compile(r'<span id="clock">t = ([0-9.]+) / 2\.00 s +\(frame (\d+)/121\)</span>')
+    for attempt in range(3):
+        proc = subprocess.run([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu",
+                               f"--user-data-dir={tmp_path / f'chrome{attempt}'}", "--virtual-time-budget=1500",
+                               "--dump-dom", out.as_uri()], capture_output=True, text=True, timeout=90)
+        clock = pattern.search(proc.stdout)
+        if clock:
+            break
+    span = re.search(r'<span id="clock">[^<]*</span>', proc.stdout)
+    assert clock, f"the script did not run in 3 tries: {span.group(0) if span else 'no clock span'}; " + \
+        proc.stderr[-300:]
