@@ -7,8 +7,8 @@ when every state on it at a joint-space spacing of at most ``MAX_JOINT_STEP_RAD`
 in every joint (L-infinity), plus ``qb`` itself, is free of contact between the checked pairs
 (:mod:`.scene_geometry`): link meshes against each other, link convex hulls against world
 objects, attached objects against both, where bodies closer than ``EXACT_MARGIN_M`` (50 um)
-count as touching. (Every state is first checked with hulls for the self
-pairs too; only states where hulls touch are decided by the meshes.) The check is discrete: between two checked states no
+count as touching. (Every state is first checked with hulls for the self pairs too; only
+states where hulls touch are decided by the meshes.) The check is discrete: between two checked states no
 point of the robot moves further than ``0.01 rad x sum_i r_i`` where ``r_i`` is the largest
 distance of any collision vertex from joint ``i`` (reported per group as
 ``Checker.max_point_step_m``); a contact thinner than that could in principle hide between
