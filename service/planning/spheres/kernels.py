@@ -356,7 +356,7 @@ def polyline_steps(waypoints, max_step):
     return steps
 
 
-@nb.njit(cache=True)
+@nb.njit(**_HOT)
 def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
                 scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states):
     """Checks buf[:m] (a stretch of a polyline scan) in order, recording each hit state.
@@ -365,7 +365,8 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
     cap = hits.shape[0]
     i = 0
     while i < m:
-        flags[: m - i] = 0
+        for t in range(m - i):
+            flags[t] = 0
         before = n_hits
         n_hits = check_run(rb, ob, mask, active, pairs, tb, buf[i:m], first_only, True, hits, n_hits, flags[: m - i],
                            row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, checked)
@@ -377,7 +378,8 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
         if j < 0:
             return n_hits, n_states, checked + m - i, -1
         checked += j + 1
-        hit_q[n_states, :] = buf[i + j]
+        for d in range(buf.shape[1]):  # element by element: a slice copy would allocate
+            hit_q[n_states, d] = buf[i + j, d]
         hit_position[n_states] = buf_position[i + j]
         for h in range(before, min(n_hits, cap)):
             hit_row_state[h] = n_states
