@@ -390,7 +390,7 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
     return n_hits, n_states, checked, -1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
                   hit_q, hits):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
