@@ -31,7 +31,7 @@ from .gate import gate
 from .ik import IkSolver, pose_error, pose_to_se3
 from .model import Group, Kinematics, body_frame_id, load_kinematics
 from .paths import plan_shaped, shaped
-from .planner import OmplProblem, available_planners
+from .planner import ANYTIME_PLANNERS, OmplProblem, available_planners
 from .robot_geometry import RobotGeometry, load_robot_geometry
 from .scene_geometry import World, build_world, uses_link_frames
 from .shortcut import shortcut
@@ -53,6 +53,12 @@ TIMING_LADDER: tuple[tuple[str, int], ...] = (("spline", 2), ("spline", 4), ("co
 failed the gate on about half the MBM problems (it bulges at the corners the shortcuts leave
 next to obstacles), so timing starts densified x2: A/B on the 300, TOPP-RA + gate median
 2.2 -> 1.7 ms for motions +0.4 % (median) / +1.7 % (mean) longer."""
+RESTART_AFTER = 0.5
+"""A tree planner that has found nothing in this share of its time starts over with a fresh
+seed for the rest. On hard MBM problems the time to a path is heavy-tailed (bookshelf_small/
+0093: 17 % of seeds need > 0.4 s, 7 % > 0.8 s; 0090: 12.5 % and 2.5 %), so two half-length
+tries fail less often than one long one; easy problems never reach the restart."""
+RESTART_SEED_OFFSET = 7_919
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -197,15 +203,20 @@ class Core:
             if checker.motion_valid(start, g):
                 timer.add("plan_s", time.perf_counter() - t)
                 return np.stack([start, g]), None
-        problem = OmplProblem(checker, seed)
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             raise PlanFailed(PlanStatus.TIMED_OUT, "time budget spent before planning")
-        result = problem.plan(start, goals, req.planner_id, remaining * 0.8)
+        planning_s = remaining * 0.8
+        restarts = req.planner_id not in ANYTIME_PLANNERS
+        problem = OmplProblem(checker, seed)
+        result = problem.plan(start, goals, req.planner_id, planning_s * RESTART_AFTER if restarts else planning_s)
+        if result.status == "timeout" and restarts:
+            problem = OmplProblem(checker, seed + RESTART_SEED_OFFSET)
+            result = problem.plan(start, goals, req.planner_id, t + planning_s - time.perf_counter())
         timer.add("plan_s", time.perf_counter() - t)
         if result.path is None:
             if result.status == "timeout":
-                raise PlanFailed(PlanStatus.TIMED_OUT, f"{req.planner_id} found no path in {remaining * 0.8:.3f} s")
+                raise PlanFailed(PlanStatus.TIMED_OUT, f"{req.planner_id} found no path in {planning_s:.3f} s")
             raise PlanFailed(PlanStatus.PLANNING_FAILED, f"{req.planner_id} found no path")
         t = time.perf_counter()
         path = shortcut(checker, result.path, t + max(0.0, (deadline - t) * 0.5), SIMPLIFY_BUDGET_RAD)
