@@ -58,6 +58,8 @@ RESTART_AFTER = 0.5
 seed for the rest. On hard MBM problems the time to a path is heavy-tailed (bookshelf_small/
 0093: 17 % of seeds need > 0.4 s, 7 % > 0.8 s; 0090: 12.5 % and 2.5 %), so two half-length
 tries fail less often than one long one; easy problems never reach the restart."""
+RESTART_MIN_S = 0.1
+"""Below this planning time one try keeps it all (a restart would only halve a short budget)."""
 RESTART_SEED_OFFSET = 7_919
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
@@ -207,7 +209,7 @@ class Core:
         if remaining <= 0:
             raise PlanFailed(PlanStatus.TIMED_OUT, "time budget spent before planning")
         planning_s = remaining * 0.8
-        restarts = req.planner_id not in ANYTIME_PLANNERS
+        restarts = req.planner_id not in ANYTIME_PLANNERS and planning_s >= RESTART_MIN_S
         problem = OmplProblem(checker, seed)
         result = problem.plan(start, goals, req.planner_id, planning_s * RESTART_AFTER if restarts else planning_s)
         if result.status == "timeout" and restarts:
