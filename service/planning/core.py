@@ -61,6 +61,7 @@ tries fail less often than one long one; easy problems never reach the restart."
 RESTART_MIN_S = 0.1
 """Below this planning time one try keeps it all (a restart would only halve a short budget)."""
 RESTART_SEED_OFFSET = 7_919
+"""Added to the plan's seed for the restart (the replan after a failed timing adds 1_000_003)."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -175,10 +176,9 @@ class Core:
         vmax = group.velocity * req.max_velocity_scaling_factor
         amax = group.acceleration * req.max_acceleration_scaling_factor
         dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
-        problem: OmplProblem | None = None
         for attempt in range(2):
             seed = job.seed if attempt == 0 else job.seed + 1_000_003
-            path, problem = self._path(checker, start, goals, req, seed, deadline, timer, problem if attempt else None)
+            path = self._path(checker, start, goals, req, seed, deadline, timer)
             rows = self._timed_rows(path, checker, vmax, amax, dt, timer)
             if rows is not None:
                 times, q = rows
@@ -199,12 +199,12 @@ class Core:
                 "joint_names": list(group.info.joint_names)}
 
     def _path(self, checker: Checker, start: np.ndarray, goals: list[np.ndarray], req: PlanRequest, seed: int,
-              deadline: float, timer: _Timer, _old: OmplProblem | None) -> tuple[np.ndarray, OmplProblem | None]:
+              deadline: float, timer: _Timer) -> np.ndarray:
         t = time.perf_counter()
         for g in goals:
             if checker.motion_valid(start, g):
                 timer.add("plan_s", time.perf_counter() - t)
-                return np.stack([start, g]), None
+                return np.stack([start, g])
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             raise PlanFailed(PlanStatus.TIMED_OUT, "time budget spent before planning")
@@ -223,7 +223,7 @@ class Core:
         t = time.perf_counter()
         path = shortcut(checker, result.path, t + max(0.0, (deadline - t) * 0.5), SIMPLIFY_BUDGET_RAD)
         timer.add("simplify_s", time.perf_counter() - t)
-        return path, problem
+        return path
 
     def _timed_rows(self, path: np.ndarray, checker: Checker, vmax: np.ndarray, amax: np.ndarray, dt: float,
                     timer: _Timer) -> tuple[np.ndarray, np.ndarray] | None:

@@ -181,7 +181,7 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
     for attempt in range(PLAN_ATTEMPTS):
         seed = job.seed + attempt * 1_000_003
         if constraints is None:
-            path, _ = core._path(checker, start, goals, req, seed, deadline, timer, None)
+            path = core._path(checker, start, goals, req, seed, deadline, timer)
         else:
             path = _constrained_path(checker, constraints, start, goals, req, seed, deadline, timer)
         if path is None:
