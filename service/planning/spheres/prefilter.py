@@ -193,14 +193,13 @@ class SpherePrefilterFactory:
         return tables
 
     def build(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int,
-              pair_array: np.ndarray | None = None) -> SpherePrefilter:
+              pair_array: np.ndarray) -> SpherePrefilter:
         """``geometry`` as the core's World lays it out: ``n_meshes`` robot meshes, their
-        ``n_meshes`` hulls, then world objects and attached objects (any order).
-        ``pair_array``: its collision pairs as rows, if the caller has them."""
+        ``n_meshes`` hulls, then world objects and attached objects (any order);
+        ``pair_array`` its collision pairs as rows (``World.pair_array``)."""
         n_robot = 2 * n_meshes
         objects = geometry.geometryObjects
-        pairs = [tuple(p) for p in pair_array.tolist()] if pair_array is not None else \
-            [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
+        pairs = [tuple(p) for p in pair_array.tolist()]
         moving = set(range(n_robot)) | {i for i in range(n_robot, geometry.ngeoms) if objects[i].parentJoint != 0}
         for i, j in pairs:
             if i not in moving and j not in moving:
