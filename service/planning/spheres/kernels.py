@@ -28,8 +28,6 @@ _CHUNK = 64
 """States a polyline scan hands to :func:`check_run` at a time (the scan stops at a hit)."""
 
 
-
-
 class PackedRobot(NamedTuple):
     parent: np.ndarray
     kind: np.ndarray
@@ -357,8 +355,8 @@ def polyline_steps(waypoints, max_step):
 
 
 @nb.njit(**_HOT)
-def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
-                scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states):
+def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
+                checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states):
     """Checks buf[:m] (a stretch of a polyline scan) in order, recording each hit state.
     Returns (n_hits, n_states, checked, position to resume from, or -1 to go on scanning)."""
     jr, jp, rot, pos, stacks, stacks_c, owner_stamp = scratch
@@ -368,8 +366,9 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
         for t in range(m - i):
             flags[t] = 0
         before = n_hits
+        # check_run marks the rows it adds with their index in buf[i:m]; relabelled below
         n_hits = check_run(rb, ob, mask, active, pairs, tb, buf[i:m], first_only, True, hits, n_hits, flags[: m - i],
-                           row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, checked)
+                           hit_row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, checked)
         j = -1
         for t in range(m - i):
             if flags[t]:
@@ -408,7 +407,6 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
     total = (1 if include_first else 0) + steps.sum()
     hit_position = np.empty(max_hit_states, np.int64)
     hit_row_state = np.empty(hits.shape[0], np.int64)
-    row_state = np.empty(hits.shape[0], np.int64)
     buf = np.empty((_CHUNK, nv))
     buf_position = np.empty(_CHUNK, np.int64)
     flags = np.zeros(_CHUNK, np.uint8)
@@ -447,15 +445,15 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
             position += 1
             if m == _CHUNK:
                 n_hits, n_states, checked, stop = _scan_chunk(
-                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
-                    scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
+                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
+                    checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
                 m = 0
                 if stop >= 0:
                     return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
     if m:
         n_hits, n_states, checked, stop = _scan_chunk(
-            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, row_state,
-            scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
+            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
+            checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
         if stop >= 0:
             return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
     return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
