@@ -33,6 +33,23 @@ def job(core, data: dict, world: dict | None = None, seed: int = 1, start_state=
     return PlanJob(parse_plan(data), scene or scene_of(core, world), start_state, seed, budget_s)
 
 
+def mbm_job(core, problem: dict) -> PlanJob:
+    """The arm plan of one MBM subset problem (tests/data/mbm_subset.json), its world replacing the scene."""
+    names = core.kinematics.group("panda_arm").info.joint_names
+    return job(core, {"joint_state": [problem["start"][n] for n in names], "target_joints": problem["goal"],
+                      "planning_group": "panda_arm"}, {**problem["world"], "is_diff": False})
+
+
+def mbm_checker(core, problem: dict):
+    """(group, start, goal, the core's checker for the problem's scene): arm states in group order."""
+    group = core.kinematics.group("panda_arm")
+    j = mbm_job(core, problem)
+    checker = core._checker(j, group, core._start_state(j, j.request, group))
+    names = group.info.joint_names
+    return (group, np.array([problem["start"][n] for n in names]), np.array([problem["goal"][n] for n in names]),
+            checker)
+
+
 def row_poses(core, reply: dict, frame: int | None = None) -> list[pin.SE3]:
     """World pose of ``frame`` (default: the default group's tip) at every trajectory row.
 

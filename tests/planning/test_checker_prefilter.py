@@ -3,20 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from planning_support import job
+from planning_support import mbm_checker
 
 from plansidecar.service.planning.checker import Checker
 
 
 def _checkers(core, problem):
-    group = core.kinematics.group("panda_arm")
-    names = group.info.joint_names
-    j = job(core, {"joint_state": [problem["start"][n] for n in names], "target_joints": problem["goal"],
-                   "planning_group": "panda_arm"}, {**problem["world"], "is_diff": False})
-    q0 = core._start_state(j, j.request, group)
-    scanning = core._checker(j, group, q0)
-    meshes = Checker(core.kinematics, scanning.world, group, q0, None)
-    return group, np.array([problem["start"][n] for n in names]), scanning, meshes
+    group, start, _goal, scanning = mbm_checker(core, problem)
+    meshes = Checker(core.kinematics, scanning.world, group, scanning.q_fixed, None)
+    return group, start, scanning, meshes
 
 
 def test_loaded_cores_check_with_the_sphere_prefilter(mbm_panda, panda):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from planning_support import job, scene_of
+from planning_support import job, mbm_job, scene_of
 
 from plansidecar.protocol import code_of
 
@@ -93,13 +93,9 @@ def test_reset_keeps_the_core_usable(panda):
 
 
 def test_the_world_lists_its_collision_pairs_in_the_models_order(mbm_panda, mbm_problems):
-    from planning_support import job
-
     group = mbm_panda.kinematics.group("panda_arm")
-    names = group.info.joint_names
     for problem in mbm_problems[:3]:
-        j = job(mbm_panda, {"joint_state": [problem["start"][n] for n in names], "target_joints": problem["goal"],
-                            "planning_group": "panda_arm"}, {**problem["world"], "is_diff": False})
+        j = mbm_job(mbm_panda, problem)
         world = mbm_panda._world(j, mbm_panda._start_state(j, j.request, group))
         assert world.pairs is not None  # built from the pair matrix, not read back one by one
         listed = [(int(p.first), int(p.second)) for p in world.geometry.collisionPairs]

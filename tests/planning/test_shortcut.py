@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from planning_support import job
+from planning_support import mbm_checker
 
 from plansidecar.service.planning.planner import OmplProblem
 from plansidecar.service.planning.shortcut import shortcut
@@ -36,16 +36,9 @@ def test_no_budget_keeps_the_path_and_checks_nothing():
 
 
 def test_a_planned_path_stays_collision_free_and_gets_shorter(mbm_panda, mbm_problems):
-    group = mbm_panda.kinematics.group("panda_arm")
-    names = group.info.joint_names
     shortened = 0
     for problem in mbm_problems[:4]:
-        j = job(mbm_panda, {"joint_state": [problem["start"][n] for n in names], "target_joints": problem["goal"],
-                            "planning_group": "panda_arm"}, {**problem["world"], "is_diff": False})
-        q0 = mbm_panda._start_state(j, j.request, group)
-        checker = mbm_panda._checker(j, group, q0)
-        start = np.array([problem["start"][n] for n in names])
-        goal = np.array([problem["goal"][n] for n in names])
+        _group, start, goal, checker = mbm_checker(mbm_panda, problem)
         raw = OmplProblem(checker, seed=3).plan(start, [goal], "RRTConnect", 2.0).path
         assert raw is not None
         out = shortcut(checker, raw, time.perf_counter() + 1, budget_rad=20.0)
