@@ -79,6 +79,9 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+_FLOAT = frozenset({float})
+
+
 def _rows(value: Any, reply: Any) -> list[list[float]]:
     if value is None:
         return []
@@ -94,9 +97,6 @@ def _rows(value: Any, reply: Any) -> list[list[float]]:
         else:
             raise _broken(reply, f"trajectory row {i} is not a list of numbers")
     return rows
-
-
-_FLOAT = {float}
 
 
 def _names(value: Any, reply: Any) -> list[str]:
