@@ -68,6 +68,8 @@ class PrefilterHit(Protocol):
     """(c, 2) world.geometry index pairs that may overlap by containment, invisible to coal
     unless both shapes are solids for it (primitives, hulls) rather than surfaces (meshes)."""
     complete: bool
+    certain: bool
+    """The prefilter proved a contact (a convex body's vertex inside an exact solid): no check needed."""
     next_position: int
 
 
@@ -196,6 +198,8 @@ class Checker:
 
     def _confirms(self, hit: PrefilterHit) -> bool:
         """Whether a state the prefilter could not clear really collides (exact, on its pairs)."""
+        if hit.certain:
+            return True
         if not hit.complete:
             return self._mesh_collides(hit.q)
         c = hit.contained_pairs

@@ -1,4 +1,5 @@
-"""THE property: whenever coal finds a checked pair in contact, the spheres report that pair.
+"""THE property: whenever coal finds a checked pair in contact, the spheres report that pair,
+and every pair they report as a certain contact (HIT_CERTAIN) is one coal finds too.
 
 Random states against random primitives near the arm, the MBM scenes, and self pairs; the
 false-positive share (sphere hit, coal free) is printed for information, never asserted.
@@ -12,6 +13,7 @@ import pytest
 from sphere_reference import CoalReference, Robot, mbm_scene, problem_state
 
 from plansidecar.service.planning.spheres import (
+    HIT_CERTAIN,
     HIT_INSIDE,
     HIT_OBSTACLE,
     HIT_SELF,
@@ -37,25 +39,28 @@ def random_obstacles(rng: np.random.Generator, n: int) -> list[Obstacle]:
     return out
 
 
-def sphere_pairs(checker: SphereChecker, q: np.ndarray) -> tuple[set, set]:
+def sphere_pairs(checker: SphereChecker, q: np.ndarray) -> tuple[set, set, set]:
+    """(obstacle pairs, self pairs, obstacle pairs reported as certain contacts)."""
     hits = checker.state_hits(q)
-    world = {(int(a), int(b)) for k, a, b in hits if k in (HIT_OBSTACLE, HIT_INSIDE)}
+    world = {(int(a), int(b)) for k, a, b in hits if k in (HIT_OBSTACLE, HIT_INSIDE, HIT_CERTAIN)}
     own = {(int(a), int(b)) for k, a, b in hits if k in (HIT_SELF, HIT_SELF_INSIDE)}
-    return world, own
+    certain = {(int(a), int(b)) for k, a, b in hits if k == HIT_CERTAIN}
+    return world, own, certain
 
 
 def misses_and_false_positives(robot: Robot, spheres, scenes, states_per_scene: int, seed: int,
                                bodies=None) -> tuple[list, int, int, int]:
-    """(misses, coal contacts, sphere-hit states, coal-colliding states) over the scenes."""
+    """(misses, coal contacts, sphere-hit states, coal-colliding states) over the scenes; a
+    certain contact coal does not find counts as a miss too."""
     misses, contacts, sphere_states, coal_states = [], 0, 0, 0
     for s, obstacles in enumerate(scenes):
         checker = SphereChecker(spheres, robot.self_pairs, obstacles)
         reference = CoalReference(robot, obstacles, bodies)
         for q in robot.random_states(states_per_scene, seed + s):
-            hit_world, hit_own = sphere_pairs(checker, q)
+            hit_world, hit_own, certain = sphere_pairs(checker, q)
             world, own = reference.contacts(q, robot.self_pairs)
             contacts += len(world) + len(own)
-            misses += [(s, tuple(q), p) for p in (world - hit_world) | (own - hit_own)]
+            misses += [(s, tuple(q), p) for p in (world - hit_world) | (own - hit_own) | (certain - world)]
             sphere_states += bool(hit_world or hit_own)
             coal_states += bool(world or own)
             # the batch path answers the same as the per-state one
@@ -90,10 +95,10 @@ def test_spheres_report_every_mesh_contact_in_the_mbm_scenes(mbm_panda: Robot, m
     states = np.concatenate([np.array(states), mbm_panda.random_states(600, 3)])
     misses, contacts, sphere_states, coal_states = [], 0, 0, 0
     for q in states:
-        hit_world, hit_own = sphere_pairs(checker, q)
+        hit_world, hit_own, certain = sphere_pairs(checker, q)
         world, own = reference.contacts(q, mbm_panda.self_pairs)
         contacts += len(world) + len(own)
-        misses += list((world - hit_world) | (own - hit_own))
+        misses += list((world - hit_world) | (own - hit_own) | (certain - world))
         sphere_states += bool(hit_world or hit_own)
         coal_states += bool(world or own)
     report(f"MBM {scenario}", contacts, sphere_states, coal_states, len(states))

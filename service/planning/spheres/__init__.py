@@ -45,7 +45,16 @@ triangles). All tests use exact geometry up to a ``margin_m`` = 0.1 mm slack add
    holds -- whenever coal reports a contact for a checked pair, the spheres report that pair --
    and ``HIT_INSIDE`` additionally flags a physical overlap that coal's mesh-mesh and
    mesh-primitive checks cannot see (the core may treat it as a collision outright).
-6. Edges: states are checked at an L-inf joint step <= ``max_step_rad``, the same discrete
+6. Hull certificates (``kernels._hull_vs_primitive``): where a body that coal treats as a
+   convex solid (a link's hull, a box) has a fine sphere meeting a box or cylinder obstacle,
+   the kernel looks for a plane with more than ``HULL_MARGIN_M`` (0.1 mm) of room on each side:
+   along the obstacle's axes (every hull vertex projected) and along the hull's face normals
+   (each plane's offset bounds the vertices; the solid's extent along a direction is closed
+   form). Such a plane proves the two solids apart, so the pair is dropped, as coal would
+   find it. A hull vertex more than 10 um inside an obstacle that is exactly its world
+   object's shape proves contact (``HIT_CERTAIN``): the core needs no exact check to refuse
+   the state. Anything else stays a "maybe".
+7. Edges: states are checked at an L-inf joint step <= ``max_step_rad``, the same discrete
    guarantee as the core's mesh checks (see ``checker.py`` of the core); the spheres make no
    claim between checked states.
 
@@ -61,6 +70,7 @@ from .numba_cache import drop_stale_cache
 drop_stale_cache()  # before any kernel is loaded from numba's cache
 
 from .checker import (  # noqa: E402
+    HIT_CERTAIN,
     HIT_INSIDE,
     HIT_OBSTACLE,
     HIT_SELF,
@@ -78,7 +88,7 @@ from .tree import TreeParams  # noqa: E402
 from .warmup import warm_up  # noqa: E402
 
 __all__ = [
-    "HIT_INSIDE", "HIT_OBSTACLE", "HIT_SELF", "HIT_SELF_INSIDE", "JointTree", "Obstacle", "RobotSpheres",
+    "HIT_CERTAIN", "HIT_INSIDE", "HIT_OBSTACLE", "HIT_SELF", "HIT_SELF_INSIDE", "JointTree", "Obstacle", "RobotSpheres",
     "ScanResult", "SphereChecker", "SpherePrefilter", "SpherePrefilterFactory", "StatesResult", "TreeParams",
     "UnsupportedGeometry", "UnsupportedObstacle", "default_cache_dir", "dof_from_pinocchio_q", "joint_tree",
     "load_robot_spheres", "obstacle_from_coal", "tree_for", "warm_up",

@@ -18,7 +18,8 @@ from .obstacles import Obstacle, pack_obstacles
 from .pair_tables import PairTable, pack_tables
 from .robot import RobotSpheres
 
-HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = k.HIT_OBSTACLE, k.HIT_SELF, k.HIT_INSIDE, k.HIT_SELF_INSIDE
+HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE, HIT_CERTAIN = (
+    k.HIT_OBSTACLE, k.HIT_SELF, k.HIT_INSIDE, k.HIT_SELF_INSIDE, k.HIT_CERTAIN)
 
 ConfirmCollision = Callable[[np.ndarray, np.ndarray], bool]
 """``confirm(dof, hits) -> True if the state really collides``; ``hits`` int64[h, 3] rows
@@ -90,7 +91,8 @@ class SphereChecker:
             j.parent, j.kind, j.axis, j.placement, j.dof_index, robot.body_joint, robot.body_placement,
             robot.body_root, robot.node_center, robot.node_radius, robot.node_first_child,
             robot.node_n_children, robot.grid_origin, robot.grid_cell_m, robot.grid_dims,
-            robot.grid_offset, robot.grid_cells, robot.body_point,
+            robot.grid_offset, robot.grid_cells, robot.body_point, robot.hull_first, robot.hull_count,
+            robot.hull_vertex, robot.face_first, robot.face_count, robot.face_plane,
         )
         pairs = np.asarray(self_pairs, np.int64).reshape(-1, 2)
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= robot.n_bodies):

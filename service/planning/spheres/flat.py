@@ -81,16 +81,17 @@ def unpack(f, i, u, layout, sf, si, su, slayout):
                      _v1(i, layout, 4), _v1(i, layout, 5), _v3(f, layout, 6), _v1(i, layout, 7),
                      _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
                      _v2(f, layout, 12), _v1(f, layout, 13), _v2(i, layout, 14), _v1(i, layout, 15),
-                     _v1(u, layout, 16), _v2(f, layout, 17))
-    k = 18
+                     _v1(u, layout, 16), _v2(f, layout, 17), _v1(i, layout, 18), _v1(i, layout, 19),
+                     _v2(f, layout, 20), _v1(i, layout, 21), _v1(i, layout, 22), _v2(f, layout, 23))
+    k = 24
     tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
                       _v2(i, layout, k + 4), _v1(u, layout, k + 5))
-    pairs = _v2(i, layout, 24)
+    pairs = _v2(i, layout, k + 6)
     ob = PackedObstacles(_v1(si, slayout, 0), _v2(sf, slayout, 1), _v3(sf, slayout, 2), _v2(sf, slayout, 3),
                          _v1(si, slayout, 4), _v2(sf, slayout, 5), _v1(si, slayout, 6), _v1(si, slayout, 7),
-                         _v2(sf, slayout, 8), _v1(sf, slayout, 9), _v1(si, slayout, 10)[0])
-    mask = _v2(su, slayout, 11)
-    active = _v1(su, slayout, 12)
+                         _v2(sf, slayout, 8), _v1(sf, slayout, 9), _v1(su, slayout, 10), _v1(si, slayout, 11)[0])
+    mask = _v2(su, slayout, 12)
+    active = _v1(su, slayout, 13)
     return rb, ob, tb, mask, active, pairs
 
 

@@ -9,6 +9,14 @@ per edge (a Python -> numba call costs ~4.5 us, one MBM Panda state ~1 us). Hits
 - HIT_INSIDE    (2, body, obstacle): the obstacle's centre lies in a cell of the body's
   containment grid (the obstacle may sit inside the body, untouched by its surface).
 - HIT_SELF_INSIDE (3, body_a, body_b): a point of one body lies in the other's grid.
+- HIT_CERTAIN   (4, body, obstacle): not a "maybe": a vertex of the body's convex hull lies
+  inside the obstacle, which is exactly the world object's solid (no exact check needed).
+
+A body with a convex hull (``hull_count`` > 0: the link hulls checked against the world, boxes)
+gets one more test where its spheres meet a box or cylinder: a separating plane more than
+``HULL_MARGIN_M`` from both solids proves the pair apart (no row), a hull vertex inside the
+solid proves contact (HIT_CERTAIN). Near-misses were most sphere hits on MBM Panda problems,
+each costing a return to Python and a coal call.
 """
 
 from __future__ import annotations
@@ -22,7 +30,12 @@ from .jit import HOT as _HOT
 from .kinematics import body_world_poses, joint_world_poses
 from .obstacles import BOX, CAPSULE, CONE, CYLINDER, SPHERE
 
-HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE = 0, 1, 2, 3
+HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE, HIT_CERTAIN = 0, 1, 2, 3, 4
+HULL_MARGIN_M = 1e-4
+"""A separating plane proves a hull and a solid apart only with this much room on its sides
+(the sphere trees' margin; far above rounding, and above the exact check's 5e-5 m)."""
+_INSIDE_M = 1e-5
+"""A hull vertex proves contact only this deep inside the solid (well past GJK's 1e-6 m)."""
 _STACK = 512
 _CHUNK = 64
 """States a polyline scan hands to :func:`check_run` at a time (the scan stops at a hit)."""
@@ -47,6 +60,16 @@ class PackedRobot(NamedTuple):
     grid_offset: np.ndarray
     grid_cells: np.ndarray
     body_point: np.ndarray
+    hull_first: np.ndarray
+    """int64[B]: first row of the body's hull vertices in ``hull_vertex``."""
+    hull_count: np.ndarray
+    """int64[B]: its number of hull vertices (0: no hull test for this body)."""
+    hull_vertex: np.ndarray
+    """float64[V, 3]: body frame."""
+    face_first: np.ndarray
+    face_count: np.ndarray
+    face_plane: np.ndarray
+    """float64[F, 4]: unit outward normal n (body frame) and max of n.v over the hull's vertices."""
 
 
 @nb.njit(inline="always", **_HOT)
@@ -195,6 +218,78 @@ def _table_proves_apart(tb, p, dof):
 
 
 @nb.njit(inline="always", **_HOT)
+def _primitive_extent(kind, h, r, n0, n1, n2):
+    """max of n.x over a centred box (half sizes h) or cylinder (half height h[0], radius r, along z)."""
+    if kind == BOX:
+        return abs(n0) * h[0] + abs(n1) * h[1] + abs(n2) * h[2]
+    return abs(n2) * h[0] + r * np.sqrt(n0 * n0 + n1 * n1)
+
+
+@nb.njit(inline="always", **_HOT)
+def _hull_vs_primitive(rb, ob, b, rot, pos, k):
+    """0 when a plane separates body b's hull from box or cylinder k by HULL_MARGIN_M (tried:
+    the primitive's axes, then the hull's face normals); 2 when a hull vertex is inside k and
+    k is exactly its world object's shape; 1 otherwise (undecided: the exact check decides)."""
+    kind = ob.kind[k]
+    if kind != BOX and kind != CYLINDER:
+        return 1
+    # hull (body) frame -> primitive frame: x_k = M x_b + d with M = Rk^T Rb, d = Rk^T (tb - tk)
+    # (scalars, not arrays: this code runs without NRT and must not allocate)
+    rk, rbo = ob.rot[k], rot[b]
+    e0, e1, e2 = pos[b, 0] - ob.pos[k, 0], pos[b, 1] - ob.pos[k, 1], pos[b, 2] - ob.pos[k, 2]
+    d0 = rk[0, 0] * e0 + rk[1, 0] * e1 + rk[2, 0] * e2
+    d1 = rk[0, 1] * e0 + rk[1, 1] * e1 + rk[2, 1] * e2
+    d2 = rk[0, 2] * e0 + rk[1, 2] * e1 + rk[2, 2] * e2
+    m00 = rk[0, 0] * rbo[0, 0] + rk[1, 0] * rbo[1, 0] + rk[2, 0] * rbo[2, 0]
+    m01 = rk[0, 0] * rbo[0, 1] + rk[1, 0] * rbo[1, 1] + rk[2, 0] * rbo[2, 1]
+    m02 = rk[0, 0] * rbo[0, 2] + rk[1, 0] * rbo[1, 2] + rk[2, 0] * rbo[2, 2]
+    m10 = rk[0, 1] * rbo[0, 0] + rk[1, 1] * rbo[1, 0] + rk[2, 1] * rbo[2, 0]
+    m11 = rk[0, 1] * rbo[0, 1] + rk[1, 1] * rbo[1, 1] + rk[2, 1] * rbo[2, 1]
+    m12 = rk[0, 1] * rbo[0, 2] + rk[1, 1] * rbo[1, 2] + rk[2, 1] * rbo[2, 2]
+    m20 = rk[0, 2] * rbo[0, 0] + rk[1, 2] * rbo[1, 0] + rk[2, 2] * rbo[2, 0]
+    m21 = rk[0, 2] * rbo[0, 1] + rk[1, 2] * rbo[1, 1] + rk[2, 2] * rbo[2, 1]
+    m22 = rk[0, 2] * rbo[0, 2] + rk[1, 2] * rbo[1, 2] + rk[2, 2] * rbo[2, 2]
+    h = ob.dims[k]
+    if kind == CYLINDER:
+        hz, r = h[0], h[1]
+    else:
+        hz, r = h[2], 0.0
+    lo0 = lo1 = lo2 = np.inf
+    hi0 = hi1 = hi2 = -np.inf
+    inside = False
+    rin = r - _INSIDE_M
+    for v in range(rb.hull_first[b], rb.hull_first[b] + rb.hull_count[b]):
+        x, y, z = rb.hull_vertex[v, 0], rb.hull_vertex[v, 1], rb.hull_vertex[v, 2]
+        p0 = m00 * x + m01 * y + m02 * z + d0
+        p1 = m10 * x + m11 * y + m12 * z + d1
+        p2 = m20 * x + m21 * y + m22 * z + d2
+        lo0, hi0 = min(lo0, p0), max(hi0, p0)
+        lo1, hi1 = min(lo1, p1), max(hi1, p1)
+        lo2, hi2 = min(lo2, p2), max(hi2, p2)
+        if abs(p2) < hz - _INSIDE_M:
+            if kind == BOX:
+                inside = inside or (abs(p0) < h[0] - _INSIDE_M and abs(p1) < h[1] - _INSIDE_M)
+            else:
+                inside = inside or (rin > 0.0 and p0 * p0 + p1 * p1 < rin * rin)
+    if inside:
+        return 2 if ob.exact[k] else 1
+    g = HULL_MARGIN_M
+    if lo2 > hz + g or hi2 < -hz - g:
+        return 0
+    if kind == BOX and (lo0 > h[0] + g or hi0 < -h[0] - g or lo1 > h[1] + g or hi1 < -h[1] - g):
+        return 0
+    for f in range(rb.face_first[b], rb.face_first[b] + rb.face_count[b]):
+        a0, a1, a2 = rb.face_plane[f, 0], rb.face_plane[f, 1], rb.face_plane[f, 2]
+        n0 = m00 * a0 + m01 * a1 + m02 * a2
+        n1 = m10 * a0 + m11 * a1 + m12 * a2
+        n2 = m20 * a0 + m21 * a1 + m22 * a2
+        # along n the hull lies below plane[3] + n.d, the primitive above -extent
+        if -_primitive_extent(kind, h, r, n0, n1, n2) - (rb.face_plane[f, 3] + n0 * d0 + n1 * d1 + n2 * d2) > g:
+            return 0
+    return 1
+
+
+@nb.njit(inline="always", **_HOT)
 def _record(hits, n_hits, kind, a, b):
     """Row ``n_hits`` of ``hits`` := (kind, a, b) if it fits; the new count either way."""
     if n_hits < hits.shape[0]:
@@ -259,6 +354,12 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
                         kind = HIT_OBSTACLE
                     elif _in_grid(rb, b, rot, pos, ob.point[k]):
                         kind = HIT_INSIDE
+                    if kind >= 0 and rb.hull_count[b] > 0:
+                        verdict = _hull_vs_primitive(rb, ob, b, rot, pos, k)
+                        if verdict == 0:
+                            kind = -1
+                        elif verdict == 2:
+                            kind = HIT_CERTAIN
                     if kind >= 0:
                         owner_stamp[o] = stamp
                         n_hits = _record(hits, n_hits, kind, b, o)

@@ -72,6 +72,9 @@ class PackedObstacles(NamedTuple):
     group_center: np.ndarray
     """float64[G, 3]: a sphere containing every primitive of the group."""
     group_radius: np.ndarray
+    exact: np.ndarray
+    """uint8[K]: 1 when the primitive is exactly its obstacle's solid (not a voxel or a mesh
+    triangle's sphere), so a robot point inside it is a contact coal would report."""
     n_owners: int
 
 
@@ -122,7 +125,7 @@ def _chunks(centres: np.ndarray) -> list[np.ndarray]:
 
 
 def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
-    kind, dims, rot, pos, owner, point = [], [], [], [], [], []
+    kind, dims, rot, pos, owner, point, exact = [], [], [], [], [], [], []
     g_first, g_count, g_center, g_radius = [], [], [], []
     for index, o in enumerate(obstacles):
         pose = _validated(o, f"obstacle {index}")
@@ -134,6 +137,7 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             g_center.append(t.copy())
             g_radius.append(bound)
             kind.append(k), dims.append(d), rot.append(R), pos.append(t), owner.append(index), point.append(t)
+            exact.append(1)
             continue
         points = np.asarray(o.points, np.float64).reshape(-1, 3)
         if o.kind == "voxels":
@@ -160,13 +164,14 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
             for i in ids:
                 k, d, Ri, ti, pi = rows[i]
                 kind.append(k), dims.append(d), rot.append(Ri), pos.append(ti), owner.append(index), point.append(pi)
+                exact.append(0)
     return PackedObstacles(
         np.array(kind, np.int64), np.array(dims, np.float64).reshape(-1, 3),
         np.array(rot, np.float64).reshape(-1, 3, 3), np.array(pos, np.float64).reshape(-1, 3),
         np.array(owner, np.int64), np.array(point, np.float64).reshape(-1, 3),
         np.array(g_first, np.int64), np.array(g_count, np.int64),
         np.array(g_center, np.float64).reshape(-1, 3), np.array(g_radius, np.float64),
-        len(obstacles),
+        np.array(exact, np.uint8), len(obstacles),
     )
 
 

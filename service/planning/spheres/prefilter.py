@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import flat
-from .checker import HIT_INSIDE, SphereChecker
+from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -39,6 +39,8 @@ class SphereHit:
     other, untouched by its surface): only shapes coal treats as solids can clear those."""
     complete: bool
     """False when more pairs hit than the buffer holds: every pair must be checked."""
+    certain: bool
+    """A hull vertex lies inside an obstacle's exact solid: the state collides, no check needed."""
     next_position: int
     """Where to resume the scan (polyline position, or state index) after this state."""
 
@@ -69,10 +71,11 @@ class SpherePrefilter:
     def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int, complete: bool | None = None) -> SphereHit:
         kind = rows[:, 0]
         ids = self.pair_table[kind & 1, rows[:, 1], rows[:, 2]]
-        contained = kind >= HIT_INSIDE
+        contained = (kind == HIT_INSIDE) | (kind == HIT_SELF_INSIDE)
         cpairs = np.array(self.geometry_pairs(rows[contained]), np.int64).reshape(-1, 2) if contained.any() \
             else _NO_PAIRS
-        return SphereHit(q, ids, cpairs, len(rows) < self._cap if complete is None else complete, next_position)
+        return SphereHit(q, ids, cpairs, len(rows) < self._cap if complete is None else complete,
+                         bool((kind == HIT_CERTAIN).any()), next_position)
 
     def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
                            start: int = 0) -> SphereHit | None:
@@ -135,7 +138,7 @@ class SpherePrefilter:
         """world.geometry index pairs of hit rows (kind, a, b) from the checker."""
         out = []
         for kind, a, b in np.asarray(hits).reshape(-1, 3):
-            other = self.obstacle_geometry[b] if kind in (0, 2) else self.body_geometry[b]
+            other = self.obstacle_geometry[b] if kind in (0, 2, 4) else self.body_geometry[b]
             out.append((int(self.body_geometry[a]), int(other)))
         return out
 

@@ -125,6 +125,16 @@ class RobotSpheres:
     """uint8[sum of cells]."""
     body_point: np.ndarray
     """float64[B, 3]: a point of each body, body frame."""
+    hull_first: np.ndarray
+    """int64[B]: first row of each body's convex hull vertices in ``hull_vertex`` (see :func:`hull_of`)."""
+    hull_count: np.ndarray
+    """int64[B]: 0 for a body that is not a convex hull or a box."""
+    hull_vertex: np.ndarray
+    """float64[V, 3]: body frame."""
+    face_first: np.ndarray
+    face_count: np.ndarray
+    face_plane: np.ndarray
+    """float64[F, 4]: unit normal and the largest n.v over the body's hull vertices."""
 
     @property
     def n_bodies(self) -> int:
@@ -139,6 +149,25 @@ class RobotSpheres:
         if not len(hit):
             raise ValueError(f"geometry object {geometry_index} is not one of the sphere bodies")
         return int(hit[0])
+
+
+def hull_of(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices[V, 3], planes[F, 4]) of a convex body coal treats as a solid (a ``Convex`` hull
+    or a box), for the kernels' separating-plane test; empty arrays for any other geometry.
+    A plane is a unit face normal and the largest n.v over the vertices, computed here rather
+    than taken from coal's offsets so that it bounds the vertices the kernel uses."""
+    if isinstance(geometry, coal.Box):
+        h = np.asarray(geometry.halfSide, np.float64)
+        vertices = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64) * h
+        normals = np.vstack([np.eye(3), -np.eye(3)])
+    elif isinstance(geometry, coal.ConvexBase) and geometry.num_points >= 4:
+        vertices = np.asarray(geometry.points(), np.float64).reshape(-1, 3)
+        normals = np.asarray(geometry.normals(), np.float64).reshape(-1, 3)
+        length = np.linalg.norm(normals, axis=1)
+        normals = normals[length > 0.5] / length[length > 0.5, None]
+    else:
+        return np.zeros((0, 3)), np.zeros((0, 4))
+    return vertices, np.column_stack([normals, (vertices @ normals.T).max(axis=0)])
 
 
 def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometry_index: Sequence[int],
@@ -159,6 +188,9 @@ def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometr
         points.append(t.surface_point)
         n_nodes += len(t.radius)
         n_cells += t.grid.size
+    hulls = [hull_of(o.geometry) for o in objects]
+    hull_counts = np.array([len(v) for v, _ in hulls], np.int64)
+    face_counts = np.array([len(p) for _, p in hulls], np.int64)
     return RobotSpheres(
         joints=joint_tree(model),
         body_names=tuple(o.name for o in objects),
@@ -177,6 +209,12 @@ def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometr
         grid_offset=np.array(offsets, np.int64),
         grid_cells=np.concatenate(cells).astype(np.uint8),
         body_point=np.array(points, np.float64).reshape(-1, 3),
+        hull_first=np.cumsum(np.concatenate([[0], hull_counts]))[:-1].astype(np.int64),
+        hull_count=hull_counts,
+        hull_vertex=np.concatenate([v for v, _ in hulls] + [np.zeros((0, 3))]).reshape(-1, 3),
+        face_first=np.cumsum(np.concatenate([[0], face_counts]))[:-1].astype(np.int64),
+        face_count=face_counts,
+        face_plane=np.concatenate([p for _, p in hulls] + [np.zeros((0, 4))]).reshape(-1, 4),
     )
 
 

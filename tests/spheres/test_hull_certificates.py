@@ -1,0 +1,83 @@
+"""The kernels' hull certificates against coal: a pair they drop is apart, a certain contact is one.
+
+Link hulls (the bodies the core checks against the world) among random boxes and cylinders
+near the arm. The same trees without hull data give the sphere-only answer, so the pairs the
+certificates drop are exactly the difference between the two checkers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import coal
+import numpy as np
+import pinocchio as pin
+from sphere_reference import Robot, coal_shape
+from test_conservative import random_obstacles
+
+from plansidecar.service.planning.spheres import HIT_CERTAIN, Obstacle, SphereChecker, load_robot_spheres
+from plansidecar.service.planning.spheres.kernels import HULL_MARGIN_M
+
+
+def hull_robot(mbm_panda: Robot, sphere_cache) -> tuple[Robot, list[coal.CollisionGeometry], object]:
+    hulls = []
+    for o in mbm_panda.geometry.geometryObjects:
+        o.geometry.buildConvexHull(True, "Qt")
+        hulls.append(o.geometry.convex)
+    geometry = mbm_panda.geometry.copy()
+    for o, hull in zip(geometry.geometryObjects, hulls, strict=True):
+        o.geometry = hull
+    return Robot(mbm_panda.model, geometry, []), hulls, load_robot_spheres(mbm_panda.model, geometry,
+                                                                          cache_dir=sphere_cache)
+
+
+def test_dropped_pairs_are_apart_and_certain_contacts_are_contacts(mbm_panda: Robot, sphere_cache) -> None:
+    robot, hulls, spheres = hull_robot(mbm_panda, sphere_cache)
+    assert spheres.hull_count.min() >= 4  # every link hull carries its vertices
+    no_hulls = dataclasses.replace(spheres, hull_count=np.zeros_like(spheres.hull_count))
+    rng = np.random.default_rng(3)
+    data, gdata = robot.model.createData(), pin.GeometryData(robot.geometry)
+    dropped = certain = 0
+    for s in range(16):
+        obstacles = [o for o in random_obstacles(rng, 12) if o.kind in ("box", "cylinder")]
+        shapes = [coal_shape(o) for o in obstacles]
+        poses = [coal.Transform3s(o.pose[:3, :3], o.pose[:3, 3]) for o in obstacles]
+        with_cert, without = SphereChecker(spheres, [], obstacles), SphereChecker(no_hulls, [], obstacles)
+        for q in robot.random_states(150, 40 + s):
+            rows = with_cert.state_hits(q)
+            kept = {(int(a), int(b)) for _, a, b in rows}
+            pin.updateGeometryPlacements(robot.model, data, robot.geometry, gdata, q)
+            placed = [coal.Transform3s(m.rotation, m.translation) for m in gdata.oMg]
+            for a, b in {(int(a), int(b)) for _, a, b in without.state_hits(q)} - kept:
+                result = coal.DistanceResult()
+                coal.distance(hulls[a], placed[a], shapes[b], poses[b], coal.DistanceRequest(), result)
+                assert result.min_distance > HULL_MARGIN_M - 1e-9, (s, tuple(q), a, b)
+                dropped += 1
+            for _, a, b in (r for r in rows if r[0] == HIT_CERTAIN):
+                result = coal.CollisionResult()
+                assert coal.collide(hulls[a], placed[a], shapes[b], poses[b], coal.CollisionRequest(), result), \
+                    (s, tuple(q), a, b)
+                certain += 1
+    print(f"\n{dropped} sphere-hit pairs dropped by a separating plane, {certain} certain contacts")
+    assert dropped > 50 and certain > 50  # both certificates really ran
+
+
+def test_voxels_and_mesh_spheres_never_give_a_certain_contact(mbm_panda: Robot, sphere_cache) -> None:
+    # their primitives bound the obstacle (a voxel's cube is its largest leaf; a mesh triangle's
+    # sphere) instead of being its shape, so a vertex inside one proves nothing
+    robot, _, spheres = hull_robot(mbm_panda, sphere_cache)
+    rng = np.random.default_rng(5)
+    q = robot.random_states(1, 9)[0]
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+    gdata = pin.GeometryData(robot.geometry)
+    pin.updateGeometryPlacements(robot.model, data, robot.geometry, gdata, q)
+    near = np.array([gdata.oMg[k].translation for k in range(robot.geometry.ngeoms)])
+    voxels = Obstacle("voxels", (0.05,), None, points=near + rng.normal(0, 0.01, near.shape))
+    tri = np.array([[0, 1, 2]])
+    meshes = [Obstacle("mesh", (), None, points=np.array([c, c + [0.05, 0, 0], c + [0, 0.05, 0]]), triangles=tri)
+              for c in near]
+    rows = SphereChecker(spheres, [], [voxels, *meshes]).state_hits(q)
+    assert len(rows) > 0
+    assert not (rows[:, 0] == HIT_CERTAIN).any()
