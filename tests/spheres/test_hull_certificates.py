@@ -15,7 +15,12 @@ import pinocchio as pin
 from sphere_reference import Robot, coal_shape
 from test_conservative import random_obstacles
 
-from plansidecar.service.planning.spheres import HIT_CERTAIN, Obstacle, SphereChecker, load_robot_spheres
+from plansidecar.service.planning.spheres import (
+    HIT_CERTAIN,
+    Obstacle,
+    SphereChecker,
+    load_robot_spheres,
+)
 from plansidecar.service.planning.spheres.kernels import HULL_MARGIN_M
 
 
