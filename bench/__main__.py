@@ -22,12 +22,15 @@ from .judge import Judge
 from .peers import mplib_run
 from .problems import select
 from .server import ROBOT_CONFIG, ServerOptions, ServerProcess
+from .stats import percentile
 from .summary import planner_summary, ratios, targets
 from .verify import CheckOptions
 
 BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
 RESULTS_MD = BENCH_DIR / "RESULTS.md"
+IDLE_EVERY = 5
+"""Every this many-th problem is planned again after an idle gap (mbm.idle_latency_ms)."""
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -118,7 +121,13 @@ def main(argv: list[str] | None = None) -> int:
             results["server_command"] = " ".join(server.command)
             results["server_ping"] = server.ping_reply
             records, warm = mbm.run_server(server.endpoint, problems, judge, args.planning_time_s, warmup)
+            idle_problems = problems[::IDLE_EVERY]
+            idle_ms = mbm.idle_latency_ms(server.endpoint, idle_problems, args.planning_time_s)
         results["records"]["plansidecar"], results["warmup_ms"]["plansidecar"] = records, warm
+        results["idle"] = {"gap_s": mbm.IDLE_GAP_S, "every": IDLE_EVERY, "problems": len(idle_problems),
+                           "latency_ms": {"median": percentile(idle_ms, 50), "p95": percentile(idle_ms, 95)},
+                           "back_to_back_ms": {"median": percentile(
+                               [r["latency_ms"] for r in records[::IDLE_EVERY]], 50)}}
         if not args.no_inprocess:
             records, warm = inprocess.run(problems, judge, args.planning_time_s, warmup)
             results["records"]["core-in-process"], results["warmup_ms"]["core-in-process"] = records, warm
@@ -129,23 +138,23 @@ def main(argv: list[str] | None = None) -> int:
                 log(results["notes"][-1])
             else:
                 results["machine"]["packages"]["mplib"] = mplib_run.mplib_version()
-                by_id = {p.id: p for p in problems}
-                progress_records: list[dict[str, Any]] = []
                 from .progress import Progress
 
                 bar = Progress(len(problems), "mplib plans")
-
-                def judged(raw: dict[str, Any]) -> None:
-                    p = by_id[raw["id"]]
-                    record = judge.record(p, "mplib", raw["success"], raw["status"],
-                                          1000 * raw["planning_time_s"], raw["times"], raw["positions"],
-                                          raw["joint_names"], keep_failed_trajectory=False)
-                    progress_records.append(record)
-                    bar.step(bool(record["safe"]))
-
-                mplib_run.run(problems, accel, args.planning_time_s, on_record=judged)
+                # judged after mplib is done, like the others: the referee must not share its cores
+                raws = mplib_run.run(problems, accel, args.planning_time_s,
+                                     on_record=lambda raw: bar.step(bool(raw["success"])))
                 bar.close()
-                results["records"]["mplib"] = progress_records
+                bar = Progress(len(problems), "judging mplib")
+                mplib_records: list[dict[str, Any]] = []
+                for p in problems:
+                    raw = raws[p.id]
+                    mplib_records.append(judge.record(p, "mplib", raw["success"], raw["status"],
+                                                      1000 * raw["planning_time_s"], raw["times"], raw["positions"],
+                                                      raw["joint_names"], keep_failed_trajectory=False))
+                    bar.step(bool(mplib_records[-1]["safe"]))
+                bar.close()
+                results["records"]["mplib"] = mplib_records
         for planner, records in results["records"].items():
             results["summary"][planner] = planner_summary(records)
         if "mplib" in results["summary"]:

@@ -42,12 +42,18 @@ def plan_once(core: Any, problem: Problem, seed: int, planning_time_s: float) ->
 
 def run(problems: Sequence[Problem], judge: Judge, planning_time_s: float = PLANNING_TIME_S,
         warmup: Sequence[Problem] = ()) -> tuple[list[dict[str, Any]], list[float]]:
+    """Judged records (planned back to back, judged afterwards, as the server's), warm-up latencies."""
     core = load()
     warmup_ms = [plan_once(core, p, i, planning_time_s)[0] for i, p in enumerate(warmup)]
-    records = []
+    replies = []
     progress = Progress(len(problems), "in-process core")
     for i, problem in enumerate(problems):
-        elapsed_ms, reply = plan_once(core, problem, i, planning_time_s)
+        replies.append(plan_once(core, problem, i, planning_time_s))
+        progress.step(bool(replies[-1][1].get("success")))
+    progress.close()
+    records = []
+    progress = Progress(len(problems), "judging core-in-process")
+    for problem, (elapsed_ms, reply) in zip(problems, replies, strict=True):
         rows = reply.get("trajectory") or []
         record = judge.record(problem, "core-in-process", bool(reply.get("success")), str(reply.get("status")),
                               elapsed_ms, [r[0] for r in rows], [r[1:] for r in rows],

@@ -34,6 +34,17 @@ def mbm_table(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def idle_lines(results: dict[str, Any]) -> list[str]:
+    idle = results.get("idle")
+    if not idle or idle["latency_ms"]["median"] is None:
+        return []
+    return [f"After {idle['gap_s']:g} s idle before each request (an agent acting between plans; every "
+            f"{idle['every']}th problem, {idle['problems']} in all), plansidecar's client-observed latency is median "
+            f"{_f(idle['latency_ms']['median'])} / p95 {_f(idle['latency_ms']['p95'])} ms, against "
+            f"{_f(idle['back_to_back_ms']['median'])} ms back to back for the same problems: on this VM a "
+            f"core that has sat idle runs the next plan slower (cold caches), whoever's code it is.", ""]
+
+
 def stage_table(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     for planner in ("plansidecar", "core-in-process"):
@@ -160,8 +171,9 @@ def generated(results: dict[str, Any], json_path: Path) -> str:
                   "`plan_qpos` call (RRTConnect, simplification, TOPP-RA) for mplib. Every returned "
                   "trajectory of every planner is judged by bench/verify.py; \"unsafe\" counts returned "
                   "trajectories that fail it. Warm-up plans (first 4 problems, not recorded) precede "
-                  "each planner's run.", ""]
-        lines += mbm_table(results) + [""] + stage_table(results) + ratio_table(results)
+                  "each planner's run. Every planner plans all problems back to back and is judged "
+                  "afterwards, so the referee never shares the cores with a timed plan.", ""]
+        lines += mbm_table(results) + [""] + idle_lines(results) + stage_table(results) + ratio_table(results)
         failures = failure_lines(results)
         if failures:
             lines += ["Problems to replay (`python -m bench` records hold the unsafe trajectories):", ""] + failures

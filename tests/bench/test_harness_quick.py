@@ -26,5 +26,7 @@ def test_bench_plans_three_problems_through_the_server_and_judges_each(tmp_path:
         assert record["status"]  # a plan outcome or the client's error, recorded either way
         if record["success"]:
             assert record["verdict"] is not None and record["verdict"]["states_checked"] >= record["rows"] > 1
+    idle = results["idle"]  # a subset planned again after an idle gap, reported beside the main pass
+    assert idle["problems"] >= 1 and idle["latency_ms"]["median"] > 0 and idle["gap_s"] > 0
     assert any(t["target"].startswith("success") for t in results["targets"])
     assert "PASS" in done.stdout or "FAIL" in done.stdout
