@@ -27,6 +27,7 @@ body possibly inside another) counts as a collision unless both shapes are solid
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache, cached_property
 from typing import Any, Protocol
 
@@ -61,8 +62,8 @@ class Prefilter(Protocol):
 class PrefilterHit(Protocol):
     q: np.ndarray
     """(nq,) the state the prefilter cannot clear."""
-    pair_ids: np.ndarray
-    """(h,) world.geometry collision pairs that may touch there (every such pair, if ``complete``;
+    pair_ids: Sequence[int]
+    """world.geometry collision pairs that may touch there (every such pair, if ``complete``;
     -1 for a pair the world does not list, which counts as a collision)."""
     contained_pairs: np.ndarray
     """(c, 2) world.geometry index pairs that may overlap by containment, invisible to coal
@@ -207,7 +208,7 @@ class Checker:
             return True
         gm, gd = self.world.geometry, self._gdata
         pin.updateGeometryPlacements(self.model, self._data, gm, gd, hit.q)
-        for k in hit.pair_ids.tolist():
+        for k in hit.pair_ids:
             if k < 0 or pin.computeCollision(gm, gd, k):
                 return True  # k < 0: a pair the world does not list cannot be cleared here
         return False

@@ -31,9 +31,9 @@ class SphereHit:
 
     q: np.ndarray
     """float64[nq]: the (Pinocchio) state."""
-    pair_ids: np.ndarray
-    """int64[h]: collision pair indices of world.geometry whose spheres meet there (-1: a pair
-    the world does not list)."""
+    pair_ids: list[int]
+    """Collision pair indices of world.geometry whose spheres meet there (-1: a pair the world
+    does not list)."""
     contained_pairs: np.ndarray
     """int64[c, 2]: world.geometry index pairs hit by containment (one body may sit inside the
     other, untouched by its surface): only shapes coal treats as solids can clear those."""
@@ -69,13 +69,25 @@ class SpherePrefilter:
         self._cap = len(checker._hits)
 
     def _hit(self, q: np.ndarray, rows: np.ndarray, next_position: int, complete: bool | None = None) -> SphereHit:
-        kind = rows[:, 0]
-        ids = self.pair_table[kind & 1, rows[:, 1], rows[:, 2]]
-        contained = (kind == HIT_INSIDE) | (kind == HIT_SELF_INSIDE)
-        cpairs = np.array(self.geometry_pairs(rows[contained]), np.int64).reshape(-1, 2) if contained.any() \
-            else _NO_PAIRS
-        return SphereHit(q, ids, cpairs, len(rows) < self._cap if complete is None else complete,
-                         bool((kind == HIT_CERTAIN).any()), next_position)
+        if complete is None:
+            complete = len(rows) < self._cap
+        if len(rows) > _FEW_ROWS:
+            kind = rows[:, 0]
+            if (kind == HIT_CERTAIN).any():
+                return SphereHit(q, [], _NO_PAIRS, complete, True, next_position)
+            ids = self.pair_table[kind & 1, rows[:, 1], rows[:, 2]].tolist()
+            contained = rows[(kind == HIT_INSIDE) | (kind == HIT_SELF_INSIDE)]
+        else:  # the usual handful of rows: Python ints cost less than numpy's per-call overhead
+            table, ids, inside = self.pair_table, [], []
+            for kind, a, b in rows.tolist():
+                if kind == HIT_CERTAIN:
+                    return SphereHit(q, [], _NO_PAIRS, complete, True, next_position)
+                ids.append(int(table[kind & 1, a, b]))
+                if kind == HIT_INSIDE or kind == HIT_SELF_INSIDE:
+                    inside.append((kind, a, b))
+            contained = np.array(inside, np.int64).reshape(-1, 3)
+        cpairs = np.array(self.geometry_pairs(contained), np.int64).reshape(-1, 2) if len(contained) else _NO_PAIRS
+        return SphereHit(q, ids, cpairs, complete, False, next_position)
 
     def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
                            start: int = 0) -> SphereHit | None:
@@ -144,6 +156,8 @@ class SpherePrefilter:
 
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
+_FEW_ROWS = 8
+"""Up to this many hit rows are turned into pair ids in plain Python (most hits have 1-3)."""
 
 
 class SpherePrefilterFactory:
