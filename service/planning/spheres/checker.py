@@ -110,6 +110,12 @@ class SphereChecker:
             self._mask[:] = 0
         self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))
         self._hits = np.zeros((max_hits, 3), np.int64)
+        self._row_state = np.zeros(max_hits, np.int64)
+        """Hit state of each row of ``_hits`` (scans fill it; reused, like ``_hits``)."""
+        self._position1 = np.zeros(1, np.int64)
+        """Position of the hit state of a scan that stops at its first one."""
+        self._flag1 = np.zeros(1, np.uint8)
+        """Whether the one state of a single-state check hit."""
         # one set of buffers for all kernel calls: a few arguments keep numba's dispatch cheap
         self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active))
         self.nv = j.nv
@@ -152,10 +158,12 @@ class SphereChecker:
             raise ValueError("max_step_rad must be > 0")
         w = self._dofs(waypoints).reshape(-1, self.nv)
         hit_q = np.empty((max_hit_states, self.nv))
-        nxt, n_states, n_rows, total, positions, row_state = flat.scan_polyline_flat(
-            *self._flat, w, float(max_step_rad), include_first, start, max_hit_states, False, hit_q, self._hits)
+        positions = np.empty(max_hit_states, np.int64)
+        nxt, n_states, n_rows, total = flat.scan_polyline_flat(
+            *self._flat, w, float(max_step_rad), include_first, start, max_hit_states, False, hit_q, self._hits,
+            positions, self._row_state)
         return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
-                          self._hits[:n_rows].copy(), row_state[:n_rows].copy())
+                          self._hits[:n_rows].copy(), self._row_state[:n_rows].copy())
 
     def edge_clear(self, qa: np.ndarray, qb: np.ndarray, max_step_rad: float, include_start: bool = False) -> ScanResult:
         """Scans the straight edge qa -> qb; ``.clear`` True means certainly free (qb included,

@@ -112,19 +112,19 @@ def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, st
 
 @nb.njit(cache=True)
 def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step, include_first, start,
-                       max_hit_states, first_only, hit_q, hits):
+                       max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state):
     rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
-                         max_hit_states, first_only, hit_q, hits)
+                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state)
 
 
 @nb.njit(cache=True)
-def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits):
-    """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free)."""
+def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits, flag, row_state):
+    """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free).
+    ``flag`` (uint8[1]) and ``row_state`` (int64[len(hits)]) are the caller's scratch buffers."""
     rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
     jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
-    flags = np.zeros(1, np.uint8)
-    row_state = np.empty(hits.shape[0], np.int64)
-    n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flags,
+    flag[0] = 0
+    n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flag,
                   row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
     return min(n, hits.shape[0])

@@ -492,22 +492,22 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
 
 @nb.njit(cache=True, inline="always")
 def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
-                  hit_q, hits):
+                  hit_q, hits, hit_position, hit_row_state):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
     <= max_step). States before position ``start`` are skipped (to resume after a hit that
     the exact check cleared). Stops after ``max_hit_states`` states with hits.
 
-    Returns (next_position, n_hit_states, n_hit_rows, total_positions, hit_position int64[],
-    hit_row_state int64[]): ``hit_q[i]`` is the i-th hit state's dof vector and rows
-    ``hits[:n_hit_rows]`` belong to hit states ``hit_row_state``.
+    Returns (next_position, n_hit_states, n_hit_rows, total_positions): ``hit_q[i]`` is the
+    i-th hit state's dof vector, ``hit_position[i]`` its position, and rows ``hits[:n_hit_rows]``
+    belong to hit states ``hit_row_state[:n_hit_rows]`` (caller's buffers: ``hit_position``
+    holds ``max_hit_states``, ``hit_row_state`` as many as ``hits``; returning arrays would
+    cost each call two allocations and two Python objects).
     """
     scratch = _scratch(rb, ob)
     nv = waypoints.shape[1]
     steps = polyline_steps(waypoints, max_step)
     total = (1 if include_first else 0) + steps.sum()
-    hit_position = np.empty(max_hit_states, np.int64)
-    hit_row_state = np.empty(hits.shape[0], np.int64)
     buf = np.empty((_CHUNK, nv))
     buf_position = np.empty(_CHUNK, np.int64)
     flags = np.zeros(_CHUNK, np.uint8)
@@ -550,11 +550,11 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
                     checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
                 m = 0
                 if stop >= 0:
-                    return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
+                    return stop, n_states, min(n_hits, hits.shape[0]), total
     if m:
         n_hits, n_states, checked, stop = _scan_chunk(
             rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
             checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
         if stop >= 0:
-            return stop, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
-    return position, n_states, min(n_hits, hits.shape[0]), total, hit_position, hit_row_state
+            return stop, n_states, min(n_hits, hits.shape[0]), total
+    return position, n_states, min(n_hits, hits.shape[0]), total

@@ -95,8 +95,9 @@ class SpherePrefilter:
         :meth:`SphereChecker.scan`) from position ``start``; None when the rest is certainly free."""
         c = self.checker
         w = np.ascontiguousarray(rows_q, np.float64)
-        nxt, n_states, n_rows, _total, _pos, _row_state = flat.scan_polyline_flat(
-            *c._flat, w, float(max_step_rad), include_first, start, 1, False, self._hit_q, c._hits)
+        nxt, n_states, n_rows, _total = flat.scan_polyline_flat(
+            *c._flat, w, float(max_step_rad), include_first, start, 1, False, self._hit_q, c._hits, c._position1,
+            c._row_state)
         if n_states == 0:
             return None
         return self._hit(self._hit_q[0].copy(), c._hits[:n_rows], int(nxt))
@@ -110,9 +111,11 @@ class SpherePrefilter:
         c = self.checker
         w = np.ascontiguousarray(rows_q, np.float64)
         hit_q = np.empty((max_hits, c.nv))
-        nxt, n_states, n_rows, _total, positions, row_state = flat.scan_polyline_flat(
-            *c._flat, w, float(max_step_rad), include_first, start, max_hits, False, hit_q, c._hits)
-        rows, owner = c._hits[:n_rows], row_state[:n_rows]
+        positions = np.empty(max_hits, np.int64)
+        nxt, n_states, n_rows, _total = flat.scan_polyline_flat(
+            *c._flat, w, float(max_step_rad), include_first, start, max_hits, False, hit_q, c._hits, positions,
+            c._row_state)
+        rows, owner = c._hits[:n_rows], c._row_state[:n_rows]
         complete = n_rows < self._cap  # an overflow may have cut any of the states' rows short
         return [self._hit(hit_q[k].copy(), rows[owner == k], int(positions[k]) + 1, complete)
                 for k in range(n_states)], int(nxt)
@@ -120,7 +123,7 @@ class SpherePrefilter:
     def state_hit(self, q_full: np.ndarray) -> SphereHit | None:
         """The hit of one state ``q_full[nq]`` (float64, contiguous), None when certainly free."""
         c = self.checker
-        n = flat.state_hits_flat(*c._flat, q_full, c._hits)
+        n = flat.state_hits_flat(*c._flat, q_full, c._hits, c._flag1, c._row_state)
         return self._hit(q_full.copy(), c._hits[:n], 1) if n else None
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:

@@ -46,4 +46,5 @@ def _run_kernels() -> None:
     states = np.linspace(-1.0, 1.0, 5).reshape(-1, 1)
     checker.states_maybe_colliding(states)
     checker.scan(states[[0, -1]], 0.1, True)
-    flat.state_hits_flat(*checker._flat, np.ascontiguousarray(states[0]), checker._hits)
+    flat.state_hits_flat(*checker._flat, np.ascontiguousarray(states[0]), checker._hits, checker._flag1,
+                         checker._row_state)
