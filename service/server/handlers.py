@@ -9,7 +9,7 @@ known robot state and this episode's next seed.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from typing import Any
 
@@ -109,7 +109,9 @@ class Handlers:
         start_state = self.episode.robot_state(request.scene) if known else None
         budget_s = self._config.budget_s(request.allowed_planning_time)
         epoch = self.episode.epoch
-        job = PlanJob(request, scene, start_state, self.episode.next_seed(), budget_s)
+        # The scene now holds the update; the worker needs it only once (half the pickled job).
+        planned = replace(request, world_update=None) if request.world_update else request
+        job = PlanJob(planned, scene, start_state, self.episode.next_seed(), budget_s)
         try:
             future = self._pool.submit(job, epoch, budget_s + self._config.deadline_margin_s)
         except PoolOverloaded as exc:
