@@ -15,6 +15,7 @@ from . import fields as f
 from .errors import ProtocolError
 from .limits import MAX_PLANNING_TIME_S, MAX_STR_LEN
 from .motion import parse_motion_fields
+from .pickling import by_constructor
 from .status import ErrorCode, PlanStatus, with_detail
 from .world import WorldUpdate, parse_world_update
 
@@ -70,6 +71,7 @@ def parse_request(value: Any) -> Request:
     return Request(endpoint, data, token, rid)
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class PlanRequest:
     """A validated ``plan`` payload. Units: radians, metres, seconds."""

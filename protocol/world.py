@@ -40,12 +40,14 @@ from .limits import (
     MAX_OCTOMAP_POINTS,
     MAX_SHAPES_PER_OBJECT,
 )
+from .pickling import by_constructor
 from .status import PlanStatus
 
 PRIMITIVE_DIMENSIONS = {"box": 3, "sphere": 1, "cylinder": 2, "cone": 2, "capsule": 2}
 OPERATIONS = ("add", "remove", "move", "append")
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class Pose:
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -56,6 +58,7 @@ class Pose:
 IDENTITY = Pose()
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class Primitive:
     type: str
@@ -64,6 +67,7 @@ class Primitive:
     """Relative to the object's pose."""
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class Mesh:
     vertices: tuple[tuple[float, float, float], ...]
@@ -71,6 +75,7 @@ class Mesh:
     pose: Pose = IDENTITY
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class CollisionObject:
     id: str
@@ -86,6 +91,7 @@ class CollisionObject:
     """Whether ``pose`` was sent (a ``move`` without it keeps the object's pose)."""
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class AttachedObject:
     link_name: str
@@ -93,6 +99,7 @@ class AttachedObject:
     touch_links: tuple[str, ...] = ()
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class Octomap:
     resolution: float
@@ -100,6 +107,7 @@ class Octomap:
     frame_id: str | None = None
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class WorldUpdate:
     is_diff: bool = True

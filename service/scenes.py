@@ -29,10 +29,12 @@ from plansidecar.protocol.limits import (
     MAX_SHAPES_PER_SCENE,
     MAX_STORED_TRIANGLES,
 )
+from plansidecar.protocol.pickling import by_constructor
 
 _versions = itertools.count(1)
 
 
+@by_constructor
 @dataclass(frozen=True, slots=True)
 class SceneSnapshot:
     """One immutable state of a named world. Objects are all ``add``-resolved."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from plansidecar.protocol import PlanRequest
+from plansidecar.protocol.pickling import by_constructor
 
 from ..scenes import SceneSnapshot
 
@@ -66,6 +67,7 @@ class RobotInfo:
         return None
 
 
+@by_constructor
 @dataclass(slots=True)
 class PlanJob:
     """One plan, as the server hands it to a worker."""
