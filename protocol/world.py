@@ -25,6 +25,7 @@ caller applies nothing.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -143,9 +144,42 @@ def _vector(value: Any, where: str, keys: tuple[str, ...]) -> list[float]:
     return f.number_list(value, where, length=len(keys))
 
 
+def _plain_pose(value: Any) -> Pose | None:
+    """The pose when it is what nearly every client sends -- a map of number lists, finite, within
+    limits, a non-zero quaternion -- else None, and :func:`parse_pose` names what is wrong. Same
+    arithmetic as the full parse, so the same Pose; no field names are formatted on this path."""
+    if type(value) is not dict:
+        return None
+    p = value.get("position", _ORIGIN)
+    o = value.get("orientation", _NO_TURN)
+    if type(p) is not list or type(o) is not list or len(p) != 3 or len(o) != 4:
+        return None
+    for v in p:
+        kind = type(v)  # exact types: bool is refused by the full parse
+        if (kind is not float and kind is not int) or not -MAX_DIMENSION_M <= v <= MAX_DIMENSION_M:  # and NaN
+            return None
+    for v in o:
+        kind = type(v)
+        if (kind is not float and kind is not int) or not -_HUGE < v < _HUGE:  # finite, and float() cannot overflow
+            return None
+    qx, qy, qz, qw = float(o[0]), float(o[1]), float(o[2]), float(o[3])
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if norm < 1e-9:
+        return None
+    return Pose((float(p[0]), float(p[1]), float(p[2])), (qx / norm, qy / norm, qz / norm, qw / norm))
+
+
+_ORIGIN = [0.0, 0.0, 0.0]
+_NO_TURN = [0.0, 0.0, 0.0, 1.0]
+_HUGE = 1e300
+
+
 def parse_pose(value: Any, where: str) -> Pose:
     if value is None:
         return IDENTITY
+    plain = _plain_pose(value)
+    if plain is not None:
+        return plain
     if not isinstance(value, dict):
         raise _invalid(where, f"expected a pose map, got {type(value).__name__}")
     position = value.get("position", [0.0, 0.0, 0.0])
@@ -246,7 +280,7 @@ def _shapes(obj: Mapping[str, Any], kind: str, where: str) -> tuple[list[Any], l
         return [], [parse_pose(p, f"{where}.{kind}_poses[{i}]") for i, p in enumerate(raw_poses)]
     if raw_poses and len(raw_poses) != len(shapes):
         raise _invalid(where, f"{len(shapes)} {plural} but {len(raw_poses)} {kind}_poses")
-    poses = [parse_pose(p, f"{where}.{kind}_poses[{i}]") for i, p in enumerate(raw_poses)]
+    poses = [_plain_pose(p) or parse_pose(p, f"{where}.{kind}_poses[{i}]") for i, p in enumerate(raw_poses)]
     return shapes, poses or [IDENTITY] * len(shapes)
 
 

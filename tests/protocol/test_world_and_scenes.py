@@ -177,3 +177,25 @@ def test_mesh_budget_is_enforced_over_the_whole_update() -> None:
     big = {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "triangles": [[0, 1, 2]] * 150_000}
     with pytest.raises(ProtocolError, match="triangles"):
         parse_world_update({"collision_objects": [{"id": "a", "meshes": [big]}, {"id": "b", "meshes": [big]}]})
+
+
+def test_plain_poses_parse_to_exactly_what_the_full_parse_gives() -> None:
+    # list-of-floats poses take a fast path; the dict form always takes the full one
+    import random
+
+    from plansidecar.protocol.world import _plain_pose, parse_pose
+
+    rng = random.Random(4)
+    for _ in range(500):
+        p = [rng.uniform(-3, 3) for _ in range(3)]
+        o = [rng.uniform(-1, 1) for _ in range(4)]
+        fast = _plain_pose({"position": p, "orientation": o})
+        full = parse_pose({"position": dict(zip("xyz", p)), "orientation": dict(zip("xyzw", o))}, "pose")
+        assert fast == full
+    for bad in ({"position": [0.0, 0.0, float("nan")]}, {"orientation": [0.0, 0.0, 0.0, 0.0]},
+                {"position": [0.0, 0.0, 1e9]}, {"position": [True, 0, 1]}, {"orientation": [0.0, 0.0, 1.0]},
+                {"orientation": [0, 0, 10**400, 1]}):
+        assert _plain_pose(bad) is None  # the full parse decides (and names the field)
+    ints = {"position": [0, 0, 1], "orientation": [0, 0, 1, 1]}  # JSON often writes 0 for 0.0
+    assert _plain_pose(ints) == parse_pose({"position": {"x": 0, "y": 0, "z": 1},
+                                            "orientation": {"x": 0, "y": 0, "z": 1, "w": 1}}, "pose")
