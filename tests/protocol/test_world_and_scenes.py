@@ -190,7 +190,7 @@ def test_plain_poses_parse_to_exactly_what_the_full_parse_gives() -> None:
         p = [rng.uniform(-3, 3) for _ in range(3)]
         o = [rng.uniform(-1, 1) for _ in range(4)]
         fast = _plain_pose({"position": p, "orientation": o})
-        full = parse_pose({"position": dict(zip("xyz", p)), "orientation": dict(zip("xyzw", o))}, "pose")
+        full = parse_pose({"position": dict(zip("xyz", p, strict=True)), "orientation": dict(zip("xyzw", o, strict=True))}, "pose")
         assert fast == full
     for bad in ({"position": [0.0, 0.0, float("nan")]}, {"orientation": [0.0, 0.0, 0.0, 0.0]},
                 {"position": [0.0, 0.0, 1e9]}, {"position": [True, 0, 1]}, {"orientation": [0.0, 0.0, 1.0]},
