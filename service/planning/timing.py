@@ -86,11 +86,11 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
                   gridpoints: int | None = None) -> tuple[Trajectory, float]:
     """A TOPP-RA-timed cubic spline through ``waypoints``: (position function, duration s).
 
-    The spline of :func:`toppra_package_spline` (not-a-knot, chord-length parameter), timed by
-    the compiled TOPP-RA of :mod:`.topp` on ``gridpoints`` (default :func:`topp_gridpoints`):
-    ~0.5 ms, durations within ~1 % of the package's, accelerations within ~2 % of the limits."""
-    from scipy.interpolate import CubicSpline
-
+    The spline of :func:`toppra_package_spline` (not-a-knot, chord-length parameter; compiled
+    in :mod:`.spline`), timed by the compiled TOPP-RA of :mod:`.topp` on ``gridpoints``
+    (default :func:`topp_gridpoints`): ~0.3 ms, durations within ~1 % of the package's,
+    accelerations within ~2 % of the limits."""
+    from .spline import evaluate, fit
     from .topp import topp
 
     if len(waypoints) == 2:
@@ -100,9 +100,10 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
         raise TimingError("the path repeats a waypoint")
     ss = np.concatenate([[0.0], np.cumsum(seg)])
     ss /= ss[-1]
-    spline = CubicSpline(ss, waypoints, bc_type="not-a-knot")
+    coefficients = fit(ss, np.ascontiguousarray(waypoints, dtype=float))
     grid = np.linspace(0.0, 1.0, gridpoints or topp_gridpoints(len(waypoints)))
-    x, u, ok = topp(grid, spline(grid, 1), spline(grid, 2), np.asarray(vmax, float), np.asarray(amax, float))
+    x, u, ok = topp(grid, evaluate(ss, coefficients, grid, 1), evaluate(ss, coefficients, grid, 2),
+                    np.asarray(vmax, float), np.asarray(amax, float))
     if not ok:
         raise TimingError("TOPP-RA found no feasible timing")
     speed = np.sqrt(x)
@@ -119,7 +120,7 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
         i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(u) - 1)
         tau = t - t_grid[i]
         s_t = np.clip(grid[i] + speed[i] * tau + 0.5 * u[i] * tau * tau, grid[i], grid[i + 1])
-        return np.asarray(spline(s_t), dtype=float)
+        return evaluate(ss, coefficients, s_t, 0)
 
     return position, duration
 
