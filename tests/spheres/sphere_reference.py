@@ -44,6 +44,19 @@ def load_robot(urdf: Path, package_dirs: list[str], srdf: Path | None = None) ->
     return Robot(model, geometry, pairs)
 
 
+def with_hulls(robot: Robot) -> tuple[Robot, list[coal.CollisionGeometry]]:
+    """The robot with every link's convex hull in place of its mesh (what the core checks
+    against the world), and the hulls."""
+    hulls = []
+    for o in robot.geometry.geometryObjects:
+        o.geometry.buildConvexHull(True, "Qt")
+        hulls.append(o.geometry.convex)
+    geometry = robot.geometry.copy()
+    for o, hull in zip(geometry.geometryObjects, hulls, strict=True):
+        o.geometry = hull
+    return Robot(robot.model, geometry, []), hulls
+
+
 def mbm_scene(name: str) -> tuple[list[Obstacle], list[dict]]:
     """The first problem's world of an MBM scenario as obstacles, and all its problems."""
     problems = json.loads((DATA / "mbm" / f"{name}.json").read_text())["problems"]

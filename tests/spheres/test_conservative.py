@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from sphere_reference import CoalReference, Robot, mbm_scene, problem_state
+from sphere_reference import CoalReference, Robot, mbm_scene, problem_state, with_hulls
 
 from plansidecar.service.planning.spheres import (
     HIT_CERTAIN,
@@ -108,17 +108,10 @@ def test_spheres_report_every_mesh_contact_in_the_mbm_scenes(mbm_panda: Robot, m
 
 def test_spheres_of_convex_hulls_report_every_hull_contact(mbm_panda: Robot, sphere_cache) -> None:
     # the core checks link hulls (solid, convex) against the world
-    hulls = []
-    for o in mbm_panda.geometry.geometryObjects:
-        o.geometry.buildConvexHull(True, "Qt")
-        hulls.append(o.geometry.convex)
-    geometry = mbm_panda.geometry.copy()
-    for o, hull in zip(geometry.geometryObjects, hulls, strict=True):
-        o.geometry = hull
-    spheres = load_robot_spheres(mbm_panda.model, geometry, cache_dir=sphere_cache)
+    robot, hulls = with_hulls(mbm_panda)
+    spheres = load_robot_spheres(robot.model, robot.geometry, cache_dir=sphere_cache)
     rng = np.random.default_rng(11)
     scenes = [random_obstacles(rng, 8) for _ in range(8)]
-    robot = Robot(mbm_panda.model, geometry, [])
     misses, contacts, hits, colliding = misses_and_false_positives(robot, spheres, scenes, 100, 200, hulls)
     report("random primitives, MBM panda hulls", contacts, hits, colliding, 800)
     assert contacts > 100

@@ -12,7 +12,7 @@ import dataclasses
 import coal
 import numpy as np
 import pinocchio as pin
-from sphere_reference import Robot, coal_shape
+from sphere_reference import Robot, coal_shape, with_hulls
 from test_conservative import random_obstacles
 
 from plansidecar.service.planning.spheres import (
@@ -25,15 +25,8 @@ from plansidecar.service.planning.spheres.kernels import HULL_MARGIN_M
 
 
 def hull_robot(mbm_panda: Robot, sphere_cache) -> tuple[Robot, list[coal.CollisionGeometry], object]:
-    hulls = []
-    for o in mbm_panda.geometry.geometryObjects:
-        o.geometry.buildConvexHull(True, "Qt")
-        hulls.append(o.geometry.convex)
-    geometry = mbm_panda.geometry.copy()
-    for o, hull in zip(geometry.geometryObjects, hulls, strict=True):
-        o.geometry = hull
-    return Robot(mbm_panda.model, geometry, []), hulls, load_robot_spheres(mbm_panda.model, geometry,
-                                                                          cache_dir=sphere_cache)
+    robot, hulls = with_hulls(mbm_panda)
+    return robot, hulls, load_robot_spheres(robot.model, robot.geometry, cache_dir=sphere_cache)
 
 
 def test_dropped_pairs_are_apart_and_certain_contacts_are_contacts(mbm_panda: Robot, sphere_cache) -> None:

@@ -42,6 +42,8 @@ _CHUNK = 64
 
 
 class PackedRobot(NamedTuple):
+    """The joint tree's arrays, then :class:`~.robot.RobotSpheres`' (same names and meanings)."""
+
     parent: np.ndarray
     kind: np.ndarray
     axis: np.ndarray
@@ -61,15 +63,11 @@ class PackedRobot(NamedTuple):
     grid_cells: np.ndarray
     body_point: np.ndarray
     hull_first: np.ndarray
-    """int64[B]: first row of the body's hull vertices in ``hull_vertex``."""
     hull_count: np.ndarray
-    """int64[B]: its number of hull vertices (0: no hull test for this body)."""
     hull_vertex: np.ndarray
-    """float64[V, 3]: body frame."""
     face_first: np.ndarray
     face_count: np.ndarray
     face_plane: np.ndarray
-    """float64[F, 4]: unit outward normal n (body frame) and max of n.v over the hull's vertices."""
 
 
 @nb.njit(inline="always", **_HOT)
