@@ -79,3 +79,16 @@ def test_voxels_and_mesh_spheres_never_give_a_certain_contact(mbm_panda: Robot, 
     rows = SphereChecker(spheres, [], [voxels, *meshes]).state_hits(q)
     assert len(rows) > 0
     assert not (rows[:, 0] == HIT_CERTAIN).any()
+
+
+def test_only_solid_convex_bodies_get_hull_data() -> None:
+    from plansidecar.service.planning.spheres.robot import hull_of
+
+    vertices, planes = hull_of(coal.Box(0.2, 0.4, 0.6))
+    assert len(vertices) == 8 and len(planes) == 6
+    assert np.allclose(np.abs(vertices).max(axis=0), [0.1, 0.2, 0.3])
+    assert np.allclose(planes[:, 3], [0.1, 0.2, 0.3, 0.1, 0.2, 0.3])  # every face plane bounds the corners
+    inflated = coal.Box(0.2, 0.4, 0.6)
+    inflated.setSweptSphereRadius(0.01)  # bigger than its corners: no plane through them bounds it
+    assert len(hull_of(inflated)[0]) == 0
+    assert len(hull_of(coal.Sphere(0.1))[0]) == 0

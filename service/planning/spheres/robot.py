@@ -155,7 +155,10 @@ def hull_of(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
     """(vertices[V, 3], planes[F, 4]) of a convex body coal treats as a solid (a ``Convex`` hull
     or a box), for the kernels' separating-plane test; empty arrays for any other geometry.
     A plane is a unit face normal and the largest n.v over the vertices, computed here rather
-    than taken from coal's offsets so that it bounds the vertices the kernel uses."""
+    than taken from coal's offsets so that it bounds the vertices the kernel uses. A geometry
+    inflated by a swept-sphere radius is bigger than its vertices: it gets no hull test."""
+    if float(geometry.getSweptSphereRadius()) > 0.0:
+        return np.zeros((0, 3)), np.zeros((0, 4))
     if isinstance(geometry, coal.Box):
         h = np.asarray(geometry.halfSide, np.float64)
         vertices = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64) * h
