@@ -92,3 +92,9 @@ def test_only_solid_convex_bodies_get_hull_data() -> None:
     inflated.setSweptSphereRadius(0.01)  # bigger than its corners: no plane through them bounds it
     assert len(hull_of(inflated)[0]) == 0
     assert len(hull_of(coal.Sphere(0.1))[0]) == 0
+    mesh = coal.BVHModelOBBRSS()  # a surface for coal, not a solid
+    mesh.beginModel(1, 3)
+    mesh.addVertices(np.eye(3))
+    mesh.addTriangles(np.array([[0, 1, 2]]))
+    mesh.endModel()
+    assert len(hull_of(mesh)[0]) == 0

@@ -157,7 +157,7 @@ def hull_of(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
     A plane is a unit face normal and the largest n.v over the vertices, computed here rather
     than taken from coal's offsets so that it bounds the vertices the kernel uses. A geometry
     inflated by a swept-sphere radius is bigger than its vertices: it gets no hull test."""
-    if float(geometry.getSweptSphereRadius()) > 0.0:
+    if float(getattr(geometry, "getSweptSphereRadius", lambda: 0.0)()) > 0.0:  # BVH meshes have none
         return np.zeros((0, 3)), np.zeros((0, 4))
     if isinstance(geometry, coal.Box):
         h = np.asarray(geometry.halfSide, np.float64)
