@@ -20,7 +20,7 @@ from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
-from .robot import BodyTree, pack_bodies, tree_for
+from .robot import BodyTree, Hull, hull_of, pack_bodies, tree_for
 from .surfaces import UnsupportedGeometry
 from .tree import TreeParams
 
@@ -176,20 +176,22 @@ class SpherePrefilterFactory:
         self.cache_dir = cache_dir
         self.table_step_rad = table_step_rad
         """Grid step of the self-pair distance tables (None: no tables, spheres only)."""
-        self._robot_trees: dict[tuple[int, str], BodyTree] = {}
+        self._robot_bodies: dict[tuple[int, str], tuple[BodyTree, Hull]] = {}
         self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
         self._robot_parts: dict[tuple, tuple[Any, tuple[np.ndarray, ...]]] = {}
         self.last_error: str | None = None
         """Why the last call returned None."""
 
-    def _tree(self, index: int, obj: pin.GeometryObject, robot: bool) -> BodyTree:
+    def _body(self, index: int, obj: pin.GeometryObject, robot: bool) -> tuple[BodyTree, Hull]:
+        """Sphere tree and hull of one body; the robot's are kept (every scene has them)."""
         if not robot:
-            return tree_for(obj.geometry, self.params, self.cache_dir)
+            return tree_for(obj.geometry, self.params, self.cache_dir), hull_of(obj.geometry)
         key = (index, obj.name)
-        tree = self._robot_trees.get(key)
-        if tree is None:
-            tree = self._robot_trees[key] = tree_for(obj.geometry, self.params, self.cache_dir)
-        return tree
+        body = self._robot_bodies.get(key)
+        if body is None:
+            body = self._robot_bodies[key] = (tree_for(obj.geometry, self.params, self.cache_dir),
+                                              hull_of(obj.geometry))
+        return body
 
     def __call__(self, kinematics: Any, world: Any) -> SpherePrefilter | None:
         try:
@@ -245,8 +247,8 @@ class SpherePrefilterFactory:
             robot, part = cached
             checker = SphereChecker(robot, self_pairs, obstacles, allowed, robot_part=part)
         else:
-            trees = [self._tree(g, objects[g], g < n_robot) for g in bodies]
-            robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params)
+            trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in bodies), strict=True)
+            robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params, hulls)
             tables = self._pair_tables(model, geometry, n_meshes, pairs)
             checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
             if key:

@@ -151,7 +151,11 @@ class RobotSpheres:
         return int(hit[0])
 
 
-def hull_of(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
+Hull = tuple[np.ndarray, np.ndarray]
+"""(vertices[V, 3], planes[F, 4]) of :func:`hull_of`."""
+
+
+def hull_of(geometry: coal.CollisionGeometry) -> Hull:
     """(vertices[V, 3], planes[F, 4]) of a convex body coal treats as a solid (a ``Convex`` hull
     or a box), for the kernels' separating-plane test; empty arrays for any other geometry.
     A plane is a unit face normal and the largest n.v over the vertices, computed here rather
@@ -174,7 +178,9 @@ def hull_of(geometry: coal.CollisionGeometry) -> tuple[np.ndarray, np.ndarray]:
 
 
 def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometry_index: Sequence[int],
-                trees: Sequence[BodyTree], params: TreeParams = DEFAULT_PARAMS) -> RobotSpheres:
+                trees: Sequence[BodyTree], params: TreeParams = DEFAULT_PARAMS,
+                hulls: Sequence[Hull] | None = None) -> RobotSpheres:
+    """``hulls``: :func:`hull_of` of each object when the caller keeps them (~60 us a link hull)."""
     roots, offsets, centres, radii, firsts, counts, levels, cells, dims, origins, points = ([] for _ in range(11))
     n_nodes = n_cells = 0
     for t in trees:
@@ -191,7 +197,8 @@ def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometr
         points.append(t.surface_point)
         n_nodes += len(t.radius)
         n_cells += t.grid.size
-    hulls = [hull_of(o.geometry) for o in objects]
+    if hulls is None:
+        hulls = [hull_of(o.geometry) for o in objects]
     hull_counts = np.array([len(v) for v, _ in hulls], np.int64)
     face_counts = np.array([len(p) for _, p in hulls], np.int64)
     return RobotSpheres(
