@@ -29,8 +29,6 @@ from .verify import CheckOptions
 BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
 RESULTS_MD = BENCH_DIR / "RESULTS.md"
-IDLE_EVERY = 5
-"""Every this many-th problem is planned again after an idle gap (mbm.idle_latency_ms)."""
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -121,13 +119,13 @@ def main(argv: list[str] | None = None) -> int:
             results["server_command"] = " ".join(server.command)
             results["server_ping"] = server.ping_reply
             records, warm = mbm.run_server(server.endpoint, problems, judge, args.planning_time_s, warmup)
-            idle_problems = problems[::IDLE_EVERY]
+            idle_problems = problems[::mbm.IDLE_EVERY]
             idle_ms = mbm.idle_latency_ms(server.endpoint, idle_problems, args.planning_time_s)
         results["records"]["plansidecar"], results["warmup_ms"]["plansidecar"] = records, warm
-        results["idle"] = {"gap_s": mbm.IDLE_GAP_S, "every": IDLE_EVERY, "problems": len(idle_problems),
+        results["idle"] = {"gap_s": mbm.IDLE_GAP_S, "every": mbm.IDLE_EVERY, "problems": len(idle_problems),
                            "latency_ms": {"median": percentile(idle_ms, 50), "p95": percentile(idle_ms, 95)},
                            "back_to_back_ms": {"median": percentile(
-                               [r["latency_ms"] for r in records[::IDLE_EVERY]], 50)}}
+                               [r["latency_ms"] for r in records[::mbm.IDLE_EVERY]], 50)}}
         if not args.no_inprocess:
             records, warm = inprocess.run(problems, judge, args.planning_time_s, warmup)
             results["records"]["core-in-process"], results["warmup_ms"]["core-in-process"] = records, warm

@@ -20,6 +20,8 @@ from .progress import Progress
 
 IDLE_GAP_S = 0.1
 """Idle time before each request of the idle-latency measurement (an agent acting between plans)."""
+IDLE_EVERY = 5
+"""Every this many-th problem is planned again after the idle gap."""
 
 
 async def _run(endpoint: str, problems: Sequence[Problem], planning_time_s: float,

@@ -79,6 +79,13 @@ def test_voxels_and_mesh_spheres_never_give_a_certain_contact(mbm_panda: Robot, 
     rows = SphereChecker(spheres, [], [voxels, *meshes]).state_hits(q)
     assert len(rows) > 0
     assert not (rows[:, 0] == HIT_CERTAIN).any()
+    # the same cubes as box obstacles are exact shapes: there the hull corners inside them count
+    boxes = []
+    for c in voxels.points:
+        pose = np.eye(4)
+        pose[:3, 3] = c
+        boxes.append(Obstacle("box", (0.05, 0.05, 0.05), pose))
+    assert (SphereChecker(spheres, [], boxes).state_hits(q)[:, 0] == HIT_CERTAIN).any()
 
 
 def test_only_solid_convex_bodies_get_hull_data() -> None:
