@@ -13,6 +13,8 @@ point of the robot moves further than ``0.01 rad x sum_i r_i`` where ``r_i`` is 
 distance of any collision vertex from joint ``i`` (reported per group as
 ``Checker.max_point_step_m``); a contact thinner than that could in principle hide between
 samples. States are checked in bisection order (middle first), which finds collisions early.
+A planner may ask for coarser, tentative motion checks (:meth:`Checker.tentative_motions`);
+``path_valid`` and the gate always check at MAX_JOINT_STEP_RAD, so the guarantee is unchanged.
 
 The narrow interface (``state_valid``, ``motion_valid``, ``first_collision``, ``path_valid``)
 is all the planner, the IK and the gate see. A conservative prefilter (e.g. a sphere tree
@@ -27,7 +29,8 @@ body possibly inside another) counts as a collision unless both shapes are solid
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from functools import cache, cached_property
 from typing import Any, Protocol
 
@@ -143,6 +146,7 @@ class Checker:
         self._data = self.model.createData()
         self._gdata = _exact_data(world.geometry)
         self.states_checked = 0
+        self._motion_step_rad = MAX_JOINT_STEP_RAD
 
     @property
     def q_fixed(self) -> np.ndarray:
@@ -154,6 +158,17 @@ class Checker:
         self._q_fixed = np.array(q, dtype=float)
         self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
         self._state_row = self._q_fixed.copy()
+
+    @contextmanager
+    def tentative_motions(self, step_rad: float) -> Iterator[None]:
+        """Inside the block, ``motion_valid`` checks states ``step_rad`` apart: a tentative answer
+        (a contact thinner than the larger step may hide between states) for a planner whose
+        result is checked at MAX_JOINT_STEP_RAD before anything is returned."""
+        previous, self._motion_step_rad = self._motion_step_rad, max(step_rad, MAX_JOINT_STEP_RAD)
+        try:
+            yield
+        finally:
+            self._motion_step_rad = previous
 
     @cached_property
     def max_point_step_m(self) -> float:
@@ -213,19 +228,20 @@ class Checker:
                 return True  # k < 0: a pair the world does not list cannot be cleared here
         return False
 
-    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool, batch: int = 1) -> bool:
+    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool, batch: int = 1,
+                        step_rad: float = MAX_JOINT_STEP_RAD) -> bool:
         """``batch`` > 1: take up to that many sphere hits per scan (for polylines expected free)."""
         scanner = self._scanner
         position = 0
         if batch > 1:
             while True:
-                hits, position = scanner.polyline_hits(rows_full, MAX_JOINT_STEP_RAD, include_first, position, batch)
+                hits, position = scanner.polyline_hits(rows_full, step_rad, include_first, position, batch)
                 if not hits:
                     return True
                 if any(self._confirms(hit) for hit in hits):
                     return False
         while True:
-            hit = scanner.first_polyline_hit(rows_full, MAX_JOINT_STEP_RAD, include_first, position)
+            hit = scanner.first_polyline_hit(rows_full, step_rad, include_first, position)
             if hit is None:
                 return True
             if self._confirms(hit):
@@ -280,14 +296,15 @@ class Checker:
         return True
 
     def motion_valid(self, qa: np.ndarray, qb: np.ndarray) -> bool:
-        """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked)."""
+        """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked;
+        a coarser step inside :meth:`tentative_motions`)."""
         if self._scanner is not None:
             rows = self._edge_rows  # the scan copies nothing from it: reuse one buffer
             rows[0, self._cols] = qa
             rows[1, self._cols] = qb
-            return self._polyline_valid(rows, False)
+            return self._polyline_valid(rows, False, 1, self._motion_step_rad)
         qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
-        return self.states_valid(edge_states(qa, qb))
+        return self.states_valid(edge_states(qa, qb, self._motion_step_rad))
 
     def path_valid(self, path: np.ndarray) -> bool:
         """Every straight segment between consecutive rows, and the first row."""

@@ -9,6 +9,10 @@ Timing, then the repair ladder while the gate refuses the timed trajectory: a sp
 the path densified x2 (a midpoint on every segment), then x4 (a denser spline hugs the checked
 segments), then the polyline with a stop at every corner (exactly on the checked segments),
 then one replan with a fresh seed. Nothing that fails the gate is ever returned.
+
+The first attempt plans with motions checked PLANNING_STEP_RAD apart (tentative); a path the
+gate refuses is then checked at the gate's step, and if it fails there the replan checks
+motions at that step too.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from plansidecar.protocol.limits import MAX_PLANNING_TIME_S, MAX_TRAJECTORY_ROWS
 from plansidecar.protocol.motion import MotionFields
 
 from .api import PlanJob, PlanOutcome, RobotInfo, RobotSpec
-from .checker import Checker, Prefilter
+from .checker import MAX_JOINT_STEP_RAD, Checker, Prefilter
 from .gate import gate
 from .ik import IkSolver, pose_error, pose_to_se3
 from .model import Group, Kinematics, body_frame_id, load_kinematics
@@ -62,6 +66,12 @@ RESTART_MIN_S = 0.1
 """Below this planning time one try keeps it all (a restart would only halve a short budget)."""
 RESTART_SEED_OFFSET = 7_919
 """Added to the plan's seed for the restart (the replan after a failed timing adds 1_000_003)."""
+PLANNING_STEP_RAD = 0.04
+"""Joint step (radians, any joint) of the motions OMPL and the shortcut check on a plan's first
+attempt: tentative answers, since a contact thinner than this step can hide between states.
+The gate checks the timed trajectory at MAX_JOINT_STEP_RAD whatever the planner saw; when it
+refuses one, the path itself is checked at that step, and a path that fails it is replanned at
+that step (the second attempt). See bench/RESULTS.md (session 4) for the A/B."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -178,8 +188,9 @@ class Core:
         dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
         for attempt in range(2):
             seed = job.seed if attempt == 0 else job.seed + 1_000_003
-            path = self._path(checker, start, goals, req, seed, deadline, timer)
-            rows = self._timed_rows(path, checker, vmax, amax, dt, timer)
+            step = PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
+            path = self._path(checker, start, goals, req, seed, deadline, timer, step)
+            rows = self._timed_rows(path, checker, vmax, amax, dt, timer, step)
             if rows is not None:
                 times, q = rows
                 if pose_target is not None:
@@ -199,7 +210,14 @@ class Core:
                 "joint_names": list(group.info.joint_names)}
 
     def _path(self, checker: Checker, start: np.ndarray, goals: list[np.ndarray], req: PlanRequest, seed: int,
-              deadline: float, timer: _Timer) -> np.ndarray:
+              deadline: float, timer: _Timer, step_rad: float = MAX_JOINT_STEP_RAD) -> np.ndarray:
+        """A shortcut path whose motions were checked ``step_rad`` apart (tentative if coarser
+        than MAX_JOINT_STEP_RAD: :meth:`_timed_rows` then certifies it)."""
+        with checker.tentative_motions(step_rad):
+            return self._tentative_path(checker, start, goals, req, seed, deadline, timer)
+
+    def _tentative_path(self, checker: Checker, start: np.ndarray, goals: list[np.ndarray], req: PlanRequest,
+                        seed: int, deadline: float, timer: _Timer) -> np.ndarray:
         t = time.perf_counter()
         for g in goals:
             if checker.motion_valid(start, g):
@@ -226,11 +244,17 @@ class Core:
         return path
 
     def _timed_rows(self, path: np.ndarray, checker: Checker, vmax: np.ndarray, amax: np.ndarray, dt: float,
-                    timer: _Timer) -> tuple[np.ndarray, np.ndarray] | None:
-        """The first candidate timing that passes the gate (the repair ladder), or None."""
+                    timer: _Timer, path_step_rad: float = MAX_JOINT_STEP_RAD) -> tuple[np.ndarray, np.ndarray] | None:
+        """The first candidate timing that passes the gate (the repair ladder), or None.
+
+        ``path_step_rad``: the step the path's motions were checked at. If coarser than the
+        gate's, a refused timing may be the path's own fault: the path is then checked at the
+        gate's step, and None returned at once if it fails (no timing of it can pass).
+        """
         from .timing import TOPPRA_LIMIT_MARGIN
 
         start, goal = path[0], path[-1]
+        certified = path_step_rad <= MAX_JOINT_STEP_RAD
         for kind, factor in TIMING_LADDER:
             t = time.perf_counter()
             try:
@@ -252,9 +276,15 @@ class Core:
             timer.add("time_parameterize_s", time.perf_counter() - t)
             t = time.perf_counter()
             why = gate(times, q, checker, vmax, amax)
-            timer.add("validate_s", time.perf_counter() - t)
             if why is None:
+                timer.add("validate_s", time.perf_counter() - t)
                 return times, q
+            if not certified:
+                certified = True
+                if not checker.path_valid(path):
+                    timer.add("validate_s", time.perf_counter() - t)
+                    return None
+            timer.add("validate_s", time.perf_counter() - t)
         return None
 
     # -- inputs ---------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from plansidecar.protocol import PlanRequest, PlanStatus, plan_failure
 from plansidecar.protocol.motion import MotionFields
 
 from .cartesian import CartesianSolver, Corridor, pose_of, segments_through
-from .checker import Checker
+from .checker import MAX_JOINT_STEP_RAD, Checker
 from .constrained_planner import ConstrainedProblem
 from .constraints import ConstrainedChecker, ConstraintLinkError, PathConstraints
 from .ik import pose_error, pose_to_se3
@@ -77,15 +77,17 @@ class _Timing:
         self.amax = group.acceleration * req.max_acceleration_scaling_factor
         self.dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
 
-    def rows(self, path: np.ndarray, gate_checker: Any, rests: list[int] | None = None
-             ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Timed rows that pass the gate (None if none do); ``rests``: indices where the arm stops."""
+    def rows(self, path: np.ndarray, gate_checker: Any, rests: list[int] | None = None,
+             path_step_rad: float = MAX_JOINT_STEP_RAD) -> tuple[np.ndarray, np.ndarray] | None:
+        """Timed rows that pass the gate (None if none do); ``rests``: indices where the arm stops;
+        ``path_step_rad``: the step the path's motions were checked at (see Core._timed_rows)."""
         from .core import PlanFailed
 
         if len(path) == 1:
             return np.zeros(1), path.copy()
         if rests is None:
-            return self.core._timed_rows(path, gate_checker, self.vmax, self.amax, self.dt, self.timer)
+            return self.core._timed_rows(path, gate_checker, self.vmax, self.amax, self.dt, self.timer,
+                                         path_step_rad)
         try:
             return timed_rows(path, rests, gate_checker, self.vmax, self.amax, self.dt, self.timer.add)
         except TimingError as e:
@@ -149,7 +151,7 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
           constraints: PathConstraints | None, start: np.ndarray, q_start_full: np.ndarray, frame: int,
           rng: np.random.Generator, deadline: float, timer: _Timer, timing: _Timing
           ) -> tuple[dict[str, Any], tuple[float, ...] | None]:
-    from .core import IK_TIME_SHARE, PlanFailed, _names
+    from .core import IK_TIME_SHARE, PLANNING_STEP_RAD, PlanFailed, _names
 
     kin = core.kinematics
     t = time.perf_counter()
@@ -180,13 +182,15 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
 
     for attempt in range(PLAN_ATTEMPTS):
         seed = job.seed + attempt * 1_000_003
+        step = MAX_JOINT_STEP_RAD
         if constraints is None:
-            path = core._path(checker, start, goals, req, seed, deadline, timer)
+            step = PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
+            path = core._path(checker, start, goals, req, seed, deadline, timer, step)
         else:
             path = _constrained_path(checker, constraints, start, goals, req, seed, deadline, timer)
         if path is None:
             continue
-        rows = timing.rows(path, gate_checker)
+        rows = timing.rows(path, gate_checker, path_step_rad=step)
         if rows is not None:
             if target is not None:
                 dp, dr = pose_error(kin, checker.full(rows[1][-1]), frame, target)
