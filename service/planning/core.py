@@ -8,7 +8,7 @@ A plan goes through these stages, each timed in the reply's ``timings`` (seconds
 Timing, then the repair ladder while the gate refuses the timed trajectory: a spline through
 the path densified x2 (a midpoint on every segment), then x4 (a denser spline hugs the checked
 segments), then the polyline with a stop at every corner (exactly on the checked segments),
-then one replan with a fresh seed. Nothing that fails the gate is ever returned.
+then replans with fresh seeds (PLAN_ATTEMPTS). Nothing that fails the gate is ever returned.
 
 The first attempt plans with motions checked PLANNING_STEP_RAD apart (tentative); a path the
 gate refuses is then checked at the gate's step, and if it fails there the replan checks
@@ -72,6 +72,11 @@ attempt: tentative answers, since a contact thinner than this step can hide betw
 The gate checks the timed trajectory at MAX_JOINT_STEP_RAD whatever the planner saw; when it
 refuses one, the path itself is checked at that step, and a path that fails it is replanned at
 that step (the second attempt). See bench/RESULTS.md (session 4) for the A/B."""
+PLAN_ATTEMPTS = 3
+"""Plans tried (each with a fresh seed) while the budget lasts and the gate refuses every timing
+of the last: the tentative first attempt, then two at the gate's step. With only one replan,
+bookshelf_small/0076 failed 1 seed in 60 (its coarse path crossed a shelf, and every timing of
+the replan's path cut a corner into it)."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
 
@@ -186,8 +191,8 @@ class Core:
         vmax = group.velocity * req.max_velocity_scaling_factor
         amax = group.acceleration * req.max_acceleration_scaling_factor
         dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
-        for attempt in range(2):
-            seed = job.seed if attempt == 0 else job.seed + 1_000_003
+        for attempt in range(PLAN_ATTEMPTS):
+            seed = job.seed + attempt * 1_000_003
             step = PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
             path = self._path(checker, start, goals, req, seed, deadline, timer, step)
             rows = self._timed_rows(path, checker, vmax, amax, dt, timer, step)
@@ -262,7 +267,7 @@ class Core:
                     pos, duration = toppra_spline(densify(path, factor), vmax * TOPPRA_LIMIT_MARGIN,
                                                   amax * TOPPRA_LIMIT_MARGIN)
                 else:
-                    pos, duration = stop_at_corners(path, vmax * TOPPRA_LIMIT_MARGIN, amax * TOPPRA_LIMIT_MARGIN)
+                    pos, duration = stop_at_corners(path, vmax * TOPPRA_LIMIT_MARGIN, amax * TOPPRA_LIMIT_MARGIN, dt)
                 times, q = sample(pos, duration, dt, start, goal, MAX_TRAJECTORY_ROWS)
             except TooManyRows as e:
                 timer.add("time_parameterize_s", time.perf_counter() - t)

@@ -35,8 +35,6 @@ if TYPE_CHECKING:
     from .core import Core, _Timer
 
 DEFAULT_SAMPLE_DT_S = 0.02
-PLAN_ATTEMPTS = 3
-"""Constrained planning retries with a fresh seed while the budget lasts (each ends in a check)."""
 
 
 def shaped(motion: MotionFields) -> bool:
@@ -151,7 +149,7 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
           constraints: PathConstraints | None, start: np.ndarray, q_start_full: np.ndarray, frame: int,
           rng: np.random.Generator, deadline: float, timer: _Timer, timing: _Timing
           ) -> tuple[dict[str, Any], tuple[float, ...] | None]:
-    from .core import IK_TIME_SHARE, PLANNING_STEP_RAD, PlanFailed, _names
+    from .core import IK_TIME_SHARE, PLAN_ATTEMPTS, PLANNING_STEP_RAD, PlanFailed, _names
 
     kin = core.kinematics
     t = time.perf_counter()

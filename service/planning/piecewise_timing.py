@@ -65,7 +65,7 @@ def timed_rows(path: np.ndarray, breaks: list[int], checker: Any, vmax: np.ndarr
     for kind, factor in LADDER:
         t = time.perf_counter()
         try:
-            parts = [toppra_spline(densify(p, factor), v, a) if kind == "spline" else stop_at_corners(p, v, a)
+            parts = [toppra_spline(densify(p, factor), v, a) if kind == "spline" else stop_at_corners(p, v, a, dt)
                      for p in pieces]
             position, duration = _joined(parts)
             times, q = sample(position, duration, dt, path[0], path[-1], MAX_TRAJECTORY_ROWS)

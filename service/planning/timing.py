@@ -139,8 +139,15 @@ def _segment_profile(length: float, v: float, a: float) -> tuple[float, float, f
     return t_acc, (length - a * t_acc * t_acc) / v, v
 
 
-def stop_at_corners(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[Trajectory, float]:
-    """The polyline, each segment a synchronized rest-to-rest trapezoid (exact limits, no spline)."""
+def stop_at_corners(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray, period: float | None = None
+                    ) -> tuple[Trajectory, float]:
+    """The polyline, each segment a synchronized rest-to-rest trapezoid (exact limits, no spline).
+
+    ``period``: each segment's duration is stretched to a whole number of periods (the profile
+    slowed uniformly, so within the limits). Rows sampled every ``period`` then fall exactly on
+    the corners, and the polyline through them is the path's own: rows that straddled a corner
+    cut it, and near an obstacle that chord is what the gate refused.
+    """
     segments = []
     t0 = 0.0
     for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
@@ -152,8 +159,14 @@ def stop_at_corners(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -
         v = float(np.min(vmax[moving] / np.abs(d[moving])))
         acc = float(np.min(amax[moving] / np.abs(d[moving])))
         ta_, tc, vp = _segment_profile(1.0, v, acc)
-        segments.append((t0, a, d, ta_, tc, vp, acc))
-        t0 += 2 * ta_ + tc
+        span = 2 * ta_ + tc
+        if period:
+            stretched = float(np.ceil(span / period - 1e-9)) * period
+            slow, span = span / stretched, stretched
+        else:
+            slow = 1.0
+        segments.append((t0, a, d, ta_, tc, vp, acc, slow))
+        t0 += span
     if not segments:
         raise TimingError("the path does not move")
     duration = t0
@@ -164,11 +177,11 @@ def stop_at_corners(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -
         out = np.repeat(end[None, :], len(t), axis=0)
         starts = np.array([s[0] for s in segments])
         which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-        for k, (s0, a, d, ta_, tc, vp, acc) in enumerate(segments):
+        for k, (s0, a, d, ta_, tc, vp, acc, slow) in enumerate(segments):
             mask = (which == k) & (t <= duration)
             if not mask.any():
                 continue
-            tau = t[mask] - s0
+            tau = (t[mask] - s0) * slow
             s = np.where(tau < ta_, 0.5 * acc * tau**2,
                          np.where(tau < ta_ + tc, 0.5 * acc * ta_**2 + vp * (tau - ta_),
                                   1.0 - 0.5 * acc * np.clip(2 * ta_ + tc - tau, 0.0, None) ** 2))

@@ -8,6 +8,7 @@ import pytest
 from plansidecar.service.planning.timing import (
     TimingError,
     sample,
+    stop_at_corners,
     toppra_package_spline,
     toppra_spline,
 )
@@ -43,3 +44,32 @@ def test_a_path_that_repeats_a_waypoint_is_a_timing_error():
     path = np.array([[0.0] * 7, [0.1] * 7, [0.1] * 7, [0.3] * 7])
     with pytest.raises(TimingError):
         toppra_spline(path, VMAX, AMAX)
+
+
+def test_corner_timing_with_a_period_puts_a_row_on_every_corner_and_every_row_on_the_path():
+    dt = 0.02
+    for path in _paths(12, seed=2):
+        position, duration = stop_at_corners(path, VMAX, AMAX, dt)
+        times, q = sample(position, duration, dt, path[0], path[-1], 100_000)
+        dts = np.diff(times)
+        np.testing.assert_allclose(dts, dt, atol=1e-9)  # no short last interval: corners and end on the grid
+        corner_rows = [int(np.argmin(np.max(np.abs(q - w), axis=1))) for w in path]
+        assert all(np.max(np.abs(q[r] - w)) < 1e-9 for r, w in zip(corner_rows, path, strict=True))
+        assert corner_rows == sorted(corner_rows)
+        for k in range(len(path) - 1):  # rows between two corners lie on the segment joining them
+            a, d = path[k], path[k + 1] - path[k]
+            seg = q[corner_rows[k]:corner_rows[k + 1] + 1]
+            s = (seg - a) @ d / (d @ d)
+            np.testing.assert_allclose(seg, a + s[:, None] * d, atol=1e-9)
+        vel = np.diff(q, axis=0) / dts[:, None]
+        acc = 2 * np.diff(vel, axis=0) / (dts[:-1] + dts[1:])[:, None]
+        assert np.all(np.abs(vel) <= VMAX * 1.001)
+        assert np.all(np.abs(acc) <= AMAX * 1.02)
+
+
+def test_corner_timing_without_a_period_has_rows_straddling_corners():
+    path = _paths(1, seed=2)[0]
+    position, duration = stop_at_corners(path, VMAX, AMAX)
+    times, q = sample(position, duration, 0.02, path[0], path[-1], 100_000)
+    inner = path[1:-1]
+    assert any(np.min(np.max(np.abs(q - w), axis=1)) > 1e-6 for w in inner)
