@@ -20,6 +20,7 @@ import logging
 import os
 import signal
 import sys
+import time
 import traceback
 from multiprocessing.connection import Connection
 from typing import Any
@@ -99,6 +100,35 @@ def _yield_to_server() -> None:
         os.nice(WORKER_NICENESS)
     except OSError:
         pass
+    _own_autogroup()
+
+
+def _own_autogroup() -> None:
+    """Leave the server's session for one whose scheduling group has the workers' niceness.
+
+    Under autogroup scheduling (Linux with ``kernel.sched_autogroup_enabled``, for processes
+    outside any cgroup) the CPU is shared between sessions first and nice orders tasks only
+    within one. A server in its own session (as ``make serve``, a daemon or the benchmark
+    starts it) with two busy workers then held the cores against every client in another
+    session: bench ping p99 31.7 / 34.2 ms at 8 / 16 clients, against 7.9 / 13.6 ms with each
+    worker in its own session at group nice 10 (bench/RESULTS.md, session 4). Raising a
+    group's nice needs no privilege. Where autogroup is off or a cgroup (systemd, a container)
+    holds the server, the file is absent or ignored and the per-process nice above still orders
+    the workers below the event loop.
+    """
+    try:
+        os.setsid()  # the workers ignore terminal signals anyway; the server stops them
+    except OSError:
+        return
+    for _attempt in range(3):
+        try:
+            with open("/proc/self/autogroup", "w") as group:
+                group.write(str(WORKER_NICENESS))
+            return
+        except BlockingIOError:  # unprivileged changes are rate-limited to one per 0.1 s
+            time.sleep(0.11)
+        except OSError:
+            return
 
 
 def _die_with_parent() -> None:
