@@ -47,7 +47,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--levels", default="1,2,4,8,16", help="concurrent clients per level")
     parser.add_argument("--plans-per-level", type=int, default=None,
                         help="plans per concurrency level, the same problems dealt to its clients; a multiple "
-                             "of every level (default 160; quick 32)")
+                             "of every level (default 480; quick 32)")
     parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
     parser.add_argument("--check-step-rad", type=float, default=0.01,
                         help="largest joint step between states the checker tests (default 0.01 rad)")
@@ -82,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     per_scenario = args.problems if args.problems is not None else (10 if args.quick else None)
     problems = select(per_scenario)
     run_mplib = not args.no_mplib and (not args.quick or args.peers)
-    plans_per_level = args.plans_per_level or (32 if args.quick else 160)
+    # 480: a level's throughput is its plans over its wall time, and with 160 one hard plan near
+    # the 1 s budget moved a level's throughput by a third (1-client levels read 42-61 plans/s).
+    plans_per_level = args.plans_per_level or (32 if args.quick else 480)
     memory_plans = args.memory_plans or (200 if args.quick else 2000)
     levels = [int(n) for n in args.levels.split(",")]
     suites = {"mbm", "concurrency", "memory", "cartesian"} if args.suite == "all" else {args.suite}

@@ -10,8 +10,7 @@ from typing import Any
 import msgpack
 import zmq
 
-from .problems import Problem
-from .verify import ARM_JOINTS
+from .problems import ARM_JOINTS, Problem
 
 PLANNING_TIME_S = 1.0
 CALL_TIMEOUT_MS = 30_000

@@ -3,6 +3,12 @@ process pinging every ~10 ms: throughput, plan latency, and ping latency under t
 
 Clients and the prober read CLOCK_MONOTONIC, which is shared by all processes on Linux, so
 their start and end times can be compared.
+
+A client that has planned its stream stays alive, idle, until the level ends: an interpreter
+exiting with numpy and msgpack loaded burns CPU on the same two cores, and the clients that
+finished first used to exit while the others (and the prober) were still measuring. At 8 and
+16 clients that teardown, not the server, set most of the ping tail (p99 12-21 ms against
+3-6 ms with lingering clients, scratch A/B in bench/RESULTS.md, session 4).
 """
 
 from __future__ import annotations
@@ -20,8 +26,12 @@ from .stats import summary
 PING_INTERVAL_S = 0.010
 
 
+LINGER_S = 600.0
+"""Longest a finished client waits for its level to end before exiting anyway."""
+
+
 def _client_main(endpoint: str, index: int, problems: list[Problem], planning_time_s: float,
-                 ready: Any, go: Any, results: Any) -> None:
+                 ready: Any, go: Any, stop: Any, results: Any) -> None:
     async def main() -> dict[str, Any]:
         from plansidecar.client import AsyncPlannerClient
 
@@ -39,6 +49,7 @@ def _client_main(endpoint: str, index: int, problems: list[Problem], planning_ti
             return {"index": index, "start": start, "end": time.monotonic(), "calls": calls}
 
     results.put(asyncio.run(main()))
+    stop.wait(LINGER_S)  # exit (and tear the interpreter down) only once the level is over
 
 
 def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
@@ -79,7 +90,7 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
     plans_total = plans_per_client * clients
     work = [problems[(j * 7) % len(problems)] for j in range(plans_total)]
     streams = [work[i::clients] for i in range(clients)]
-    processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, results))
+    processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, stop, results))
                  for i in range(clients)]
     prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
     everyone = [prober, *processes]

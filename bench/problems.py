@@ -1,16 +1,20 @@
-"""The MotionBenchMaker problems in bench/data/mbm, and the subsets the harness runs."""
+"""The MotionBenchMaker problems in bench/data/mbm, and the subsets the harness runs.
+
+Light on purpose (no Pinocchio, no coal): the concurrency suite's client processes unpickle
+these problems, and a client should carry what an agent's would, pyzmq + msgpack.
+"""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .verify import ARM_JOINTS, DATA_DIR, joint_vector
-
+DATA_DIR = Path(__file__).resolve().parent / "data"
 MBM_DIR = DATA_DIR / "mbm"
+ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 SCENARIOS = ("bookshelf_small", "box", "table_pick")
 
 
@@ -27,6 +31,10 @@ class Problem:
     def to_json(self) -> dict[str, Any]:
         return {"id": self.id, "scenario": self.scenario, "group": self.group, "joint_names": list(ARM_JOINTS),
                 "start": list(self.start), "goal": list(self.goal), "world": self.world}
+
+
+def joint_vector(values: Mapping[str, float], names: Sequence[str] = ARM_JOINTS) -> list[float]:
+    return [float(values[n]) for n in names]
 
 
 def load_scenario(scenario: str, directory: Path = MBM_DIR) -> list[Problem]:

@@ -30,12 +30,11 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-BENCH_DIR = Path(__file__).resolve().parent
-DATA_DIR = BENCH_DIR / "data"
+from .problems import ARM_JOINTS, DATA_DIR
+
 PANDA_DIR = DATA_DIR / "mbm_panda"
 PANDA_URDF = PANDA_DIR / "panda.urdf"
 PANDA_SRDF = PANDA_DIR / "panda.srdf"
-ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 
 
 @dataclass(frozen=True, slots=True)
@@ -316,10 +315,6 @@ def _check_limits(robot: RobotChecker, t: np.ndarray, q: np.ndarray, acceleratio
         worst("acceleration_limit", np.abs(acceleration) - limits * (1 + options.acceleration_tol), acceleration,
               limits, "rad/s^2")
     return within
-
-
-def joint_vector(values: Mapping[str, float], names: Sequence[str] = ARM_JOINTS) -> list[float]:
-    return [float(values[n]) for n in names]
 
 
 def path_length_rad(positions: Sequence[Sequence[float]]) -> float:
