@@ -148,3 +148,52 @@ def test_trees_are_read_back_from_the_disk_cache_unchanged(mbm_panda, mbm_sphere
     assert np.array_equal(again.node_radius, mbm_spheres.node_radius)
     assert np.array_equal(again.grid_cells, mbm_spheres.grid_cells)
     assert len(list(sphere_cache.glob("*.npz"))) >= mbm_spheres.n_bodies - 1  # the fingers share one tree
+
+
+def test_scans_reuse_their_buffers_without_carrying_anything_over(mbm_panda, box_scene) -> None:
+    # The entry points share one set of scratch buffers per checker. A state with a single
+    # obstacle row, scanned twice: a stamp left by the first call (it marks an obstacle already
+    # reported for a body at a state) would hide that row from the second at the same position.
+    checker, _reference, problems = box_scene
+    single = None
+    for p in problems[:12]:
+        qa = problem_state(mbm_panda.model, p["start"])
+        qb = problem_state(mbm_panda.model, p["goal"])
+        for t in np.linspace(0.0, 1.0, 60):
+            q = qa + t * (qb - qa)
+            hits = checker.state_hits(q)
+            if len(hits) == 1 and hits[0, 0] in (HIT_OBSTACLE, HIT_INSIDE):
+                single = q
+                break
+        if single is not None:
+            break
+    assert single is not None, "the box scene has a state touching one obstacle with one body"
+    twice = np.stack([single, single])
+    scans = [checker.scan(twice, 0.01, True) for _ in range(3)]
+    assert all(r.positions.tolist() == [0] for r in scans)  # found at waypoint 0 every time
+    assert all(np.array_equal(r.hits, scans[0].hits) for r in scans)
+    assert all(np.array_equal(checker.state_hits(single), scans[0].hits) for _ in range(3))
+    # the one-state entry point the planner's state checks use shares the same buffers
+    from plansidecar.service.planning.spheres import flat
+
+    for _ in range(3):
+        n = flat.state_hits_flat(*checker._flat, np.ascontiguousarray(single), checker._hits, checker._flag1,
+                                 checker._row_state)
+        assert n == 1 and np.array_equal(checker._hits[:1], scans[0].hits)
+
+
+def test_a_segment_longer_than_the_bisection_buffers_is_still_scanned_state_by_state(mbm_panda, box_scene) -> None:
+    from plansidecar.service.planning.spheres.kernels import _ORDER_MAX
+
+    checker, _reference, problems = box_scene
+    qa = problem_state(mbm_panda.model, problems[0]["start"])
+    qb = problem_state(mbm_panda.model, problems[0]["goal"])
+    step = float(np.abs(qb - qa).max()) / (_ORDER_MAX + 500)
+    n = int(polyline_steps(np.stack([qa, qb]), step)[0])
+    assert n > _ORDER_MAX
+    result = checker.scan(np.stack([qa, qb]), step, True, max_hit_states=n + 1)
+    assert result.total == n + 1
+    dense = qa + np.linspace(0, 1, n + 1)[:, None] * (qb - qa)
+    hit_states = checker.states_maybe_colliding(dense).maybe_colliding
+    assert len(result.positions) == int(hit_states.sum())  # every hit state found, each once
+    assert len(set(result.positions.tolist())) == len(result.positions)

@@ -117,7 +117,8 @@ class SphereChecker:
         self._flag1 = np.zeros(1, np.uint8)
         """Whether the one state of a single-state check hit."""
         # one set of buffers for all kernel calls: a few arguments keep numba's dispatch cheap
-        self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active))
+        scratch = k.scratch_arrays(len(j.parent), robot.n_bodies, self._o.n_owners, j.nv)
+        self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active, scratch))
         self.nv = j.nv
 
     def _dofs(self, q: np.ndarray) -> np.ndarray:

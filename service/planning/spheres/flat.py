@@ -15,7 +15,8 @@ from collections.abc import Sequence
 import numba as nb
 import numpy as np
 
-from .kernels import PackedRobot, _scratch, check_run, check_states, scan_polyline
+from .jit import HOT
+from .kernels import PackedRobot, check_run, check_states, fresh_stamps, scan_polyline
 from .obstacles import PackedObstacles
 from .pair_tables import PackedTables
 
@@ -73,10 +74,12 @@ def _v3(buf, layout, k):
     return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3], layout[k, 4]))
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always", **HOT)
 def unpack(f, i, u, layout, sf, si, su, slayout):
-    """(robot, obstacles, tables, mask, active, pairs) views from the robot part (robot arrays,
-    tables, self pairs: see :func:`robot_part_arrays`) and the scene part (obstacles, mask, active)."""
+    """(robot, obstacles, tables, mask, active, pairs, scratch) views from the robot part (robot
+    arrays, tables, self pairs: see :func:`robot_part_arrays`) and the scene part (obstacles,
+    mask, active, the kernels' scratch buffers). Inlined, so views cost no reference counting in
+    the entry points below (they allocate nothing)."""
     rb = PackedRobot(_v1(i, layout, 0), _v1(i, layout, 1), _v2(f, layout, 2), _v3(f, layout, 3),
                      _v1(i, layout, 4), _v1(i, layout, 5), _v3(f, layout, 6), _v1(i, layout, 7),
                      _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
@@ -92,7 +95,11 @@ def unpack(f, i, u, layout, sf, si, su, slayout):
                          _v2(sf, slayout, 8), _v1(sf, slayout, 9), _v1(su, slayout, 10), _v1(si, slayout, 11)[0])
     mask = _v2(su, slayout, 12)
     active = _v1(su, slayout, 13)
-    return rb, ob, tb, mask, active, pairs
+    scratch = (_v3(sf, slayout, 14), _v2(sf, slayout, 15), _v3(sf, slayout, 16), _v2(sf, slayout, 17),
+               _v2(si, slayout, 18), _v2(sf, slayout, 19), _v1(si, slayout, 20), _v2(sf, slayout, 21),
+               _v1(si, slayout, 22), _v1(su, slayout, 23), _v1(si, slayout, 24), _v1(si, slayout, 25),
+               _v1(si, slayout, 26))
+    return rb, ob, tb, mask, active, pairs, scratch
 
 
 def robot_part_arrays(r: PackedRobot, t: PackedTables, pairs: np.ndarray) -> list[np.ndarray]:
@@ -100,30 +107,33 @@ def robot_part_arrays(r: PackedRobot, t: PackedTables, pairs: np.ndarray) -> lis
     return robot_arrays(r) + table_arrays(t) + [pairs]
 
 
-def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray) -> list[np.ndarray]:
-    return obstacle_arrays(o) + [mask, active]
+def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray,
+                      scratch: list[np.ndarray]) -> list[np.ndarray]:
+    """``scratch``: :func:`.kernels.scratch_arrays` for this robot and scene."""
+    return obstacle_arrays(o) + [mask, active] + scratch
 
 
 @nb.njit(cache=True)
 def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, stop_at_first_state, hits):
-    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
+    rb, ob, tb, mask, active, pairs, _scratch = unpack(f, i, u, layout, sf, si, su, slayout)
     return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits)
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step, include_first, start,
                        max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state):
-    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
+    rb, ob, tb, mask, active, pairs, scratch = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
-                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state)
+                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state, scratch)
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits, flag, row_state):
     """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free).
     ``flag`` (uint8[1]) and ``row_state`` (int64[len(hits)]) are the caller's scratch buffers."""
-    rb, ob, tb, mask, active, pairs = unpack(f, i, u, layout, sf, si, su, slayout)
-    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
+    rb, ob, tb, mask, active, pairs, scratch = unpack(f, i, u, layout, sf, si, su, slayout)
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = scratch[:7]
+    fresh_stamps(owner_stamp)
     flag[0] = 0
     n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flag,
                   row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)

@@ -39,6 +39,9 @@ _INSIDE_M = 1e-5
 _STACK = 512
 _CHUNK = 64
 """States a polyline scan hands to :func:`check_run` at a time (the scan stops at a hit)."""
+_ORDER_MAX = 2048
+"""Segments of up to this many steps are scanned in bisection order, from the scratch buffers;
+a longer one (none within joint limits at 0.01 rad) ends first, then goes in sequence."""
 
 
 class PackedRobot(NamedTuple):
@@ -400,6 +403,24 @@ def _scratch(rb, ob):
             np.empty((2, _STACK), np.int64), np.empty((2, 3)), np.full(max(ob.n_owners, 1), -1, np.int64))
 
 
+def scratch_arrays(n_joints: int, n_bodies: int, n_owners: int, nv: int) -> list[np.ndarray]:
+    """The work buffers of the allocation-free entry points (see :func:`scan_polyline`), in the
+    order :func:`flat.unpack` reads them. One set per checker, reused by every call: the kernels
+    hold the GIL, so two calls never overlap."""
+    return [np.zeros((n_joints, 3, 3)), np.zeros((n_joints, 3)), np.zeros((n_bodies, 3, 3)), np.zeros((n_bodies, 3)),
+            np.zeros((2, _STACK), np.int64), np.zeros((2, 3)), np.full(max(n_owners, 1), -1, np.int64),
+            np.zeros((_CHUNK, nv)), np.zeros(_CHUNK, np.int64), np.zeros(_CHUNK, np.uint8),
+            np.zeros(_ORDER_MAX, np.int64), np.zeros(2 * _ORDER_MAX + 2, np.int64),
+            np.zeros(2 * _ORDER_MAX + 2, np.int64)]
+
+
+@nb.njit(inline="always", **_HOT)
+def fresh_stamps(owner_stamp):
+    """Forget the owners stamped by an earlier call (stamps restart at 0 in every call)."""
+    for o in range(owner_stamp.shape[0]):
+        owner_stamp[o] = -1
+
+
 @nb.njit(cache=True)
 def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits):
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
@@ -438,6 +459,35 @@ def bisection_order(n):
         lo_q[tail], hi_q[tail] = mid, hi
         tail += 1
     return out
+
+
+@nb.njit(inline="always", **_HOT)
+def _bisection_into(n, order, lo_q, hi_q):
+    """order[0] = n, then order[1:n] = the interior indices 1..n-1 middle first, as
+    :func:`bisection_order`, in the caller's buffers (order: n, queues: 2n + 2)."""
+    order[0] = n
+    head, tail, k = 0, 1, 1
+    lo_q[0], hi_q[0] = 0, n
+    while head < tail:
+        lo, hi = lo_q[head], hi_q[head]
+        head += 1
+        if hi - lo < 2:
+            continue
+        mid = (lo + hi) // 2
+        order[k] = mid
+        k += 1
+        lo_q[tail], hi_q[tail] = lo, mid
+        tail += 1
+        lo_q[tail], hi_q[tail] = mid, hi
+        tail += 1
+
+
+@nb.njit(inline="always", **_HOT)
+def _segment_steps(waypoints, s, max_step):
+    d = 0.0
+    for j in range(waypoints.shape[1]):
+        d = max(d, abs(waypoints[s + 1, j] - waypoints[s, j]))
+    return max(1, int(np.ceil(d / max_step - 1e-12)))
 
 
 @nb.njit(cache=True)
@@ -488,9 +538,9 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
     return n_hits, n_states, checked, -1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(inline="always", **_HOT)
 def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
-                  hit_q, hits, hit_position, hit_row_state):
+                  hit_q, hits, hit_position, hit_row_state, scratch):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
     <= max_step). States before position ``start`` are skipped (to resume after a hit that
@@ -501,34 +551,38 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
     belong to hit states ``hit_row_state[:n_hit_rows]`` (caller's buffers: ``hit_position``
     holds ``max_hit_states``, ``hit_row_state`` as many as ``hits``; returning arrays would
     cost each call two allocations and two Python objects).
+
+    ``scratch``: the buffers of :func:`scratch_arrays`. Nothing here allocates, so the entry
+    point runs without numba's reference counting (its views would cost ~1 us per call).
     """
-    scratch = _scratch(rb, ob)
+    jr, jp, rot, pos, stacks, stacks_c, owner_stamp, buf, buf_position, flags, order, lo_q, hi_q = scratch
+    run_scratch = (jr, jp, rot, pos, stacks, stacks_c, owner_stamp)
+    fresh_stamps(owner_stamp)
     nv = waypoints.shape[1]
-    steps = polyline_steps(waypoints, max_step)
-    total = (1 if include_first else 0) + steps.sum()
-    buf = np.empty((_CHUNK, nv))
-    buf_position = np.empty(_CHUNK, np.int64)
-    flags = np.zeros(_CHUNK, np.uint8)
+    n_segments = waypoints.shape[0] - 1
+    total = 1 if include_first else 0
+    for s in range(n_segments):
+        total += _segment_steps(waypoints, s, max_step)
     m = 0
     n_states = 0
     n_hits = 0
     position = 0
     checked = 0
-    for s in range(-1, steps.shape[0]):
+    for s in range(-1, n_segments):
         if s == -1:
             if not include_first:
                 continue
-            order = np.zeros(1, np.int64)
             n = 1
+            count = 1
         else:
-            n = steps[s]
+            n = _segment_steps(waypoints, s, max_step)
+            count = n
             if position + n <= start:
                 position += n
                 continue
-            order = np.empty(n, np.int64)
-            order[0] = n
-            order[1:] = bisection_order(n)
-        for i in range(order.shape[0]):
+            if n <= _ORDER_MAX:
+                _bisection_into(n, order, lo_q, hi_q)
+        for i in range(count):
             if position < start:
                 position += 1
                 continue
@@ -536,7 +590,9 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
                 for j in range(nv):
                     buf[m, j] = waypoints[0, j]
             else:
-                t = order[i] / n
+                # the segment's end first, then its interior (middle first when it fits the buffers)
+                step = order[i] if n <= _ORDER_MAX else (n if i == 0 else i)
+                t = step / n
                 for j in range(nv):
                     buf[m, j] = waypoints[s, j] + t * (waypoints[s + 1, j] - waypoints[s, j])
             buf_position[m] = position
@@ -544,14 +600,14 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
             position += 1
             if m == _CHUNK:
                 n_hits, n_states, checked, stop = _scan_chunk(
-                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
-                    checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
+                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags,
+                    run_scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
                 m = 0
                 if stop >= 0:
                     return stop, n_states, min(n_hits, hits.shape[0]), total
     if m:
         n_hits, n_states, checked, stop = _scan_chunk(
-            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
+            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, run_scratch,
             checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
         if stop >= 0:
             return stop, n_states, min(n_hits, hits.shape[0]), total
