@@ -434,37 +434,11 @@ def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_firs
     return state_hit, hit_state, min(n_hits, hits.shape[0])
 
 
-@nb.njit(cache=True)
-def bisection_order(n):
-    """Interior indices 1..n-1 of a segment cut into n steps, middle first (breadth-first)."""
-    out = np.empty(max(n - 1, 0), np.int64)
-    if n < 2:
-        return out
-    # every split pushes two intervals: at most 2n + 1 ever enter the queue
-    lo_q = np.empty(2 * n + 2, np.int64)
-    hi_q = np.empty(2 * n + 2, np.int64)
-    head, tail, k = 0, 0, 0
-    lo_q[0], hi_q[0] = 0, n
-    tail = 1
-    while head < tail:
-        lo, hi = lo_q[head], hi_q[head]
-        head += 1
-        if hi - lo < 2:
-            continue
-        mid = (lo + hi) // 2
-        out[k] = mid
-        k += 1
-        lo_q[tail], hi_q[tail] = lo, mid
-        tail += 1
-        lo_q[tail], hi_q[tail] = mid, hi
-        tail += 1
-    return out
-
-
 @nb.njit(inline="always", **_HOT)
 def _bisection_into(n, order, lo_q, hi_q):
-    """order[0] = n, then order[1:n] = the interior indices 1..n-1 middle first, as
-    :func:`bisection_order`, in the caller's buffers (order: n, queues: 2n + 2)."""
+    """order[0] = n, then order[1:n] = the interior indices 1..n-1 of a segment cut into n
+    steps, middle first (breadth-first), in the caller's buffers (order: n, queues: 2n + 2:
+    every split pushes two intervals, so at most 2n + 1 ever enter the queue)."""
     order[0] = n
     head, tail, k = 0, 1, 1
     lo_q[0], hi_q[0] = 0, n
@@ -482,8 +456,18 @@ def _bisection_into(n, order, lo_q, hi_q):
         tail += 1
 
 
+@nb.njit(cache=True)
+def bisection_order(n):
+    """Interior indices 1..n-1 of a segment cut into n steps, middle first (breadth-first)."""
+    order = np.empty(max(n, 1), np.int64)
+    queues = np.empty((2, 2 * n + 2), np.int64)
+    _bisection_into(n, order, queues[0], queues[1])
+    return order[1:max(n, 1)].copy()
+
+
 @nb.njit(inline="always", **_HOT)
 def _segment_steps(waypoints, s, max_step):
+    """Steps of segment s so that no dof moves more than max_step between checked states."""
     d = 0.0
     for j in range(waypoints.shape[1]):
         d = max(d, abs(waypoints[s + 1, j] - waypoints[s, j]))
@@ -493,13 +477,9 @@ def _segment_steps(waypoints, s, max_step):
 @nb.njit(cache=True)
 def polyline_steps(waypoints, max_step):
     """Steps per segment so that no dof moves more than max_step between checked states."""
-    m = waypoints.shape[0]
-    steps = np.zeros(max(m - 1, 0), np.int64)
-    for s in range(m - 1):
-        d = 0.0
-        for j in range(waypoints.shape[1]):
-            d = max(d, abs(waypoints[s + 1, j] - waypoints[s, j]))
-        steps[s] = max(1, int(np.ceil(d / max_step - 1e-12)))
+    steps = np.zeros(max(waypoints.shape[0] - 1, 0), np.int64)
+    for s in range(steps.shape[0]):
+        steps[s] = _segment_steps(waypoints, s, max_step)
     return steps
 
 
