@@ -65,13 +65,13 @@ tries fail less often than one long one; easy problems never reach the restart."
 RESTART_MIN_S = 0.1
 """Below this planning time one try keeps it all (a restart would only halve a short budget)."""
 RESTART_SEED_OFFSET = 7_919
-"""Added to the plan's seed for the restart (the replan after a failed timing adds 1_000_003)."""
+"""Added to the plan's seed for the restart (each replan after a failed timing adds 1_000_003)."""
 PLANNING_STEP_RAD = 0.04
 """Joint step (radians, any joint) of the motions OMPL and the shortcut check on a plan's first
 attempt: tentative answers, since a contact thinner than this step can hide between states.
 The gate checks the timed trajectory at MAX_JOINT_STEP_RAD whatever the planner saw; when it
 refuses one, the path itself is checked at that step, and a path that fails it is replanned at
-that step (the second attempt). See bench/RESULTS.md (session 4) for the A/B."""
+that step (the later attempts). See bench/RESULTS.md (session 4) for the A/B."""
 PLAN_ATTEMPTS = 3
 """Plans tried (each with a fresh seed) while the budget lasts and the gate refuses every timing
 of the last: the tentative first attempt, then two at the gate's step. With only one replan,
@@ -281,15 +281,13 @@ class Core:
             timer.add("time_parameterize_s", time.perf_counter() - t)
             t = time.perf_counter()
             why = gate(times, q, checker, vmax, amax)
-            if why is None:
-                timer.add("validate_s", time.perf_counter() - t)
-                return times, q
-            if not certified:
-                certified = True
-                if not checker.path_valid(path):
-                    timer.add("validate_s", time.perf_counter() - t)
-                    return None
+            path_fails = why is not None and not certified and not checker.path_valid(path)
+            certified = certified or why is not None
             timer.add("validate_s", time.perf_counter() - t)
+            if why is None:
+                return times, q
+            if path_fails:
+                return None  # the path itself collides: no timing of it can pass
         return None
 
     # -- inputs ---------------------------------------------------------------------------------
