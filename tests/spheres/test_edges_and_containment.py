@@ -180,6 +180,10 @@ def test_scans_reuse_their_buffers_without_carrying_anything_over(mbm_panda, box
         n = flat.state_hits_flat(*checker._flat, np.ascontiguousarray(single), checker._hits, checker._flag1,
                                  checker._row_state)
         assert n == 1 and np.array_equal(checker._hits[:1], scans[0].hits)
+    # the work buffers live in the robot part, which checkers of other scenes share
+    other = SphereChecker(checker.robot, checker._pairs, [], robot_part=checker.robot_part)
+    assert other.scan(twice, 0.01, True).positions.tolist() == []  # no obstacles there
+    assert checker.scan(twice, 0.01, True).positions.tolist() == [0]
 
 
 def test_a_segment_longer_than_the_bisection_buffers_is_still_scanned_state_by_state(mbm_panda, box_scene) -> None:

@@ -100,7 +100,8 @@ class SphereChecker:
         self._pairs = np.ascontiguousarray(pairs)
         if robot_part is None:
             tables = pack_tables(pair_tables, self._pairs, robot.geometry_index)
-            robot_part = flat.pack(flat.robot_part_arrays(self._r, tables, self._pairs))
+            scratch = k.scratch_arrays(len(j.parent), robot.n_bodies, j.nv)
+            robot_part = flat.pack(flat.robot_part_arrays(self._r, tables, self._pairs, scratch))
         self.robot_part = robot_part
         self._o = pack_obstacles(obstacles)
         self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
@@ -117,8 +118,7 @@ class SphereChecker:
         self._flag1 = np.zeros(1, np.uint8)
         """Whether the one state of a single-state check hit."""
         # one set of buffers for all kernel calls: a few arguments keep numba's dispatch cheap
-        scratch = k.scratch_arrays(len(j.parent), robot.n_bodies, self._o.n_owners, j.nv)
-        self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active, scratch))
+        self._flat = robot_part + flat.pack(flat.scene_part_arrays(self._o, self._mask, self._active))
         self.nv = j.nv
 
     def _dofs(self, q: np.ndarray) -> np.ndarray:

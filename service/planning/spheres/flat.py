@@ -4,8 +4,9 @@ A numba call unboxes every argument: with ~35 arrays (robot, obstacles, tables) 
 ~18 us per call, more than checking a state. So the Python side packs all of them into one
 float64, one int64 and one uint8 buffer plus a layout table, and the compiled entry points
 rebuild the namedtuples from views (free inside numba): a call then costs a few us. There are
-two such sets: the robot part (trees, distance tables, self pairs; ~2 MB, packed once per set
-of moving bodies and reused across scenes) and the scene part (obstacles, allowed pairs).
+two such sets: the robot part (trees, distance tables, self pairs, the kernels' work buffers;
+~2 MB, packed once per set of moving bodies and reused across scenes) and the scene part
+(obstacles, allowed pairs, the per-call owner stamps).
 """
 
 from __future__ import annotations
@@ -76,10 +77,10 @@ def _v3(buf, layout, k):
 
 @nb.njit(inline="always", **HOT)
 def unpack(f, i, u, layout, sf, si, su, slayout):
-    """(robot, obstacles, tables, mask, active, pairs, scratch) views from the robot part (robot
-    arrays, tables, self pairs: see :func:`robot_part_arrays`) and the scene part (obstacles,
-    mask, active, the kernels' scratch buffers). Inlined, so views cost no reference counting in
-    the entry points below (they allocate nothing)."""
+    """(robot, obstacles, tables, mask, active, pairs, scratch, owner_stamp) views from the
+    robot part (robot arrays, tables, self pairs, work buffers: see :func:`robot_part_arrays`)
+    and the scene part (obstacles, mask, active, owner stamps). Inlined, so views cost no
+    reference counting in the entry points below (they allocate nothing)."""
     rb = PackedRobot(_v1(i, layout, 0), _v1(i, layout, 1), _v2(f, layout, 2), _v3(f, layout, 3),
                      _v1(i, layout, 4), _v1(i, layout, 5), _v3(f, layout, 6), _v1(i, layout, 7),
                      _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
@@ -90,49 +91,51 @@ def unpack(f, i, u, layout, sf, si, su, slayout):
     tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
                       _v2(i, layout, k + 4), _v1(u, layout, k + 5))
     pairs = _v2(i, layout, k + 6)
+    k += 7
+    scratch = (_v3(f, layout, k), _v2(f, layout, k + 1), _v3(f, layout, k + 2), _v2(f, layout, k + 3),
+               _v2(i, layout, k + 4), _v2(f, layout, k + 5), _v2(f, layout, k + 6), _v1(i, layout, k + 7),
+               _v1(u, layout, k + 8), _v1(i, layout, k + 9), _v1(i, layout, k + 10), _v1(i, layout, k + 11))
     ob = PackedObstacles(_v1(si, slayout, 0), _v2(sf, slayout, 1), _v3(sf, slayout, 2), _v2(sf, slayout, 3),
                          _v1(si, slayout, 4), _v2(sf, slayout, 5), _v1(si, slayout, 6), _v1(si, slayout, 7),
                          _v2(sf, slayout, 8), _v1(sf, slayout, 9), _v1(su, slayout, 10), _v1(si, slayout, 11)[0])
     mask = _v2(su, slayout, 12)
     active = _v1(su, slayout, 13)
-    scratch = (_v3(sf, slayout, 14), _v2(sf, slayout, 15), _v3(sf, slayout, 16), _v2(sf, slayout, 17),
-               _v2(si, slayout, 18), _v2(sf, slayout, 19), _v1(si, slayout, 20), _v2(sf, slayout, 21),
-               _v1(si, slayout, 22), _v1(su, slayout, 23), _v1(si, slayout, 24), _v1(si, slayout, 25),
-               _v1(si, slayout, 26))
-    return rb, ob, tb, mask, active, pairs, scratch
+    owner_stamp = _v1(si, slayout, 14)
+    return rb, ob, tb, mask, active, pairs, scratch, owner_stamp
 
 
-def robot_part_arrays(r: PackedRobot, t: PackedTables, pairs: np.ndarray) -> list[np.ndarray]:
-    """What stays the same across scenes with the same moving bodies and self pairs."""
-    return robot_arrays(r) + table_arrays(t) + [pairs]
-
-
-def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray,
+def robot_part_arrays(r: PackedRobot, t: PackedTables, pairs: np.ndarray,
                       scratch: list[np.ndarray]) -> list[np.ndarray]:
-    """``scratch``: :func:`.kernels.scratch_arrays` for this robot and scene."""
-    return obstacle_arrays(o) + [mask, active] + scratch
+    """What stays the same across scenes with the same moving bodies and self pairs;
+    ``scratch``: :func:`.kernels.scratch_arrays` for this robot."""
+    return robot_arrays(r) + table_arrays(t) + [pairs] + scratch
+
+
+def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray) -> list[np.ndarray]:
+    """Obstacles, allowed pairs, and the owner stamps the kernels reset at every call."""
+    return obstacle_arrays(o) + [mask, active, np.full(max(o.n_owners, 1), -1, np.int64)]
 
 
 @nb.njit(cache=True)
 def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, stop_at_first_state, hits):
-    rb, ob, tb, mask, active, pairs, _scratch = unpack(f, i, u, layout, sf, si, su, slayout)
+    rb, ob, tb, mask, active, pairs, _scratch, _stamps = unpack(f, i, u, layout, sf, si, su, slayout)
     return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits)
 
 
 @nb.njit(**HOT)
 def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step, include_first, start,
                        max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state):
-    rb, ob, tb, mask, active, pairs, scratch = unpack(f, i, u, layout, sf, si, su, slayout)
+    rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
-                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state, scratch)
+                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state, scratch, owner_stamp)
 
 
 @nb.njit(**HOT)
 def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits, flag, row_state):
     """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free).
     ``flag`` (uint8[1]) and ``row_state`` (int64[len(hits)]) are the caller's scratch buffers."""
-    rb, ob, tb, mask, active, pairs, scratch = unpack(f, i, u, layout, sf, si, su, slayout)
-    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = scratch[:7]
+    rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
+    jr, jp, rot, pos, stacks, stacks_c = scratch[:6]
     fresh_stamps(owner_stamp)
     flag[0] = 0
     n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flag,

@@ -403,12 +403,14 @@ def _scratch(rb, ob):
             np.empty((2, _STACK), np.int64), np.empty((2, 3)), np.full(max(ob.n_owners, 1), -1, np.int64))
 
 
-def scratch_arrays(n_joints: int, n_bodies: int, n_owners: int, nv: int) -> list[np.ndarray]:
-    """The work buffers of the allocation-free entry points (see :func:`scan_polyline`), in the
-    order :func:`flat.unpack` reads them. One set per checker, reused by every call: the kernels
-    hold the GIL, so two calls never overlap."""
+def scratch_arrays(n_joints: int, n_bodies: int, nv: int) -> list[np.ndarray]:
+    """The work buffers of the allocation-free entry points (see :func:`scan_polyline`) that
+    depend on the robot only, in the order :func:`flat.unpack` reads them; the per-scene owner
+    stamps are the scene part's. Packed with the robot part, so every scene of those moving
+    bodies shares one set: the kernels hold the GIL (two calls never overlap), and every call
+    writes what it reads from them before reading it."""
     return [np.zeros((n_joints, 3, 3)), np.zeros((n_joints, 3)), np.zeros((n_bodies, 3, 3)), np.zeros((n_bodies, 3)),
-            np.zeros((2, _STACK), np.int64), np.zeros((2, 3)), np.full(max(n_owners, 1), -1, np.int64),
+            np.zeros((2, _STACK), np.int64), np.zeros((2, 3)),
             np.zeros((_CHUNK, nv)), np.zeros(_CHUNK, np.int64), np.zeros(_CHUNK, np.uint8),
             np.zeros(_ORDER_MAX, np.int64), np.zeros(2 * _ORDER_MAX + 2, np.int64),
             np.zeros(2 * _ORDER_MAX + 2, np.int64)]
@@ -520,7 +522,7 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
 
 @nb.njit(inline="always", **_HOT)
 def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
-                  hit_q, hits, hit_position, hit_row_state, scratch):
+                  hit_q, hits, hit_position, hit_row_state, scratch, owner_stamp):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
     <= max_step). States before position ``start`` are skipped (to resume after a hit that
@@ -532,10 +534,11 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
     holds ``max_hit_states``, ``hit_row_state`` as many as ``hits``; returning arrays would
     cost each call two allocations and two Python objects).
 
-    ``scratch``: the buffers of :func:`scratch_arrays`. Nothing here allocates, so the entry
-    point runs without numba's reference counting (its views would cost ~1 us per call).
+    ``scratch``: the buffers of :func:`scratch_arrays`; ``owner_stamp``: the scene's. Nothing
+    here allocates, so the entry point runs without numba's reference counting (its views
+    would cost ~1 us per call).
     """
-    jr, jp, rot, pos, stacks, stacks_c, owner_stamp, buf, buf_position, flags, order, lo_q, hi_q = scratch
+    jr, jp, rot, pos, stacks, stacks_c, buf, buf_position, flags, order, lo_q, hi_q = scratch
     run_scratch = (jr, jp, rot, pos, stacks, stacks_c, owner_stamp)
     fresh_stamps(owner_stamp)
     nv = waypoints.shape[1]
@@ -553,16 +556,14 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
             if not include_first:
                 continue
             n = 1
-            count = 1
         else:
             n = _segment_steps(waypoints, s, max_step)
-            count = n
             if position + n <= start:
                 position += n
                 continue
             if n <= _ORDER_MAX:
                 _bisection_into(n, order, lo_q, hi_q)
-        for i in range(count):
+        for i in range(n):
             if position < start:
                 position += 1
                 continue
