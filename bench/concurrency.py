@@ -4,11 +4,11 @@ process pinging every ~10 ms: throughput, plan latency, and ping latency under t
 Clients and the prober read CLOCK_MONOTONIC, which is shared by all processes on Linux, so
 their start and end times can be compared.
 
-A client that has planned its stream stays alive, idle, until the level ends: an interpreter
-exiting with numpy and msgpack loaded burns CPU on the same two cores, and the clients that
-finished first used to exit while the others (and the prober) were still measuring. At 8 and
-16 clients that teardown, not the server, set most of the ping tail (p99 12-21 ms against
-3-6 ms with lingering clients, scratch A/B in bench/RESULTS.md, session 4).
+A client that has planned its stream stays alive, idle, until the level ends: an exiting
+interpreter burns CPU on the same two cores, and the clients that finished first used to exit
+while the others (and the prober) were still measuring, each with Pinocchio and coal loaded
+then. At 8 and 16 clients that teardown, not the server, set most of the ping tail (p99 12-21
+ms against 3-6 ms with lingering clients, scratch A/B in bench/RESULTS.md, session 4).
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from plansidecar.service.server.worker_main import WORKER_NICENESS
 
@@ -19,7 +20,7 @@ def test_workers_run_at_a_lower_priority_than_the_server(plansidecar_server) -> 
 
 def _autogroup(pid: int) -> tuple[str, int] | None:
     try:
-        name, _, nice = open(f"/proc/{pid}/autogroup").read().split()
+        name, _, nice = Path(f"/proc/{pid}/autogroup").read_text().split()
     except OSError:
         return None
     return name, int(nice)
