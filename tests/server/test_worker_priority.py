@@ -19,10 +19,18 @@ def test_workers_run_at_a_lower_priority_than_the_server(plansidecar_server) -> 
 
 
 def _autogroup(pid: int) -> tuple[str, int] | None:
+    """The task's autogroup name and nice; None where autogroup does not schedule it.
+
+    The file is absent on kernels without autogroup and empty for a task a cgroup holds
+    (a container, a systemd unit): CI runs in one.
+    """
     try:
-        name, _, nice = Path(f"/proc/{pid}/autogroup").read_text().split()
+        fields = Path(f"/proc/{pid}/autogroup").read_text().split()
     except OSError:
         return None
+    if len(fields) != 3:
+        return None
+    name, _, nice = fields
     return name, int(nice)
 
 
@@ -35,7 +43,7 @@ def test_each_worker_has_its_own_session_and_a_nicer_scheduling_group(plansideca
     sessions = {os.getsid(pid) for pid in workers}
     assert os.getsid(server) not in sessions and sessions == set(workers)
     if _autogroup(server) is None:
-        return  # a kernel without autogroup: the per-process nice is all there is
+        return  # no autogroup here: the per-process nice is all there is
     groups = [_autogroup(pid) for pid in workers]
     assert all(g is not None and g[1] == WORKER_NICENESS for g in groups)
     assert len({g[0] for g in groups}) == len(workers) and _autogroup(server)[0] not in {g[0] for g in groups}
