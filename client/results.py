@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 from .errors import PlannerConnectionError, split_status
@@ -80,6 +81,7 @@ def _is_number(value: Any) -> bool:
 
 
 _FLOAT = frozenset({float})
+_LIST = frozenset({list})
 
 
 def _rows(value: Any, reply: Any) -> list[list[float]]:
@@ -87,6 +89,8 @@ def _rows(value: Any, reply: Any) -> list[list[float]]:
         return []
     if not isinstance(value, list):
         raise _broken(reply, f"'trajectory' must be a list of rows, got {type(value).__name__}")
+    if set(map(type, value)) <= _LIST and set(map(type, chain.from_iterable(value))) <= _FLOAT:
+        return list(map(list, value))  # the usual reply, typed in two C-level passes
     rows = []
     for i, row in enumerate(value):
         kinds = set(map(type, row)) if isinstance(row, list) else None  # one C-level pass per row

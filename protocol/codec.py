@@ -7,6 +7,7 @@ limits, so a hostile body costs the server at most one bounded parse.
 
 from __future__ import annotations
 
+from itertools import chain
 from typing import Any
 
 import msgpack
@@ -44,21 +45,22 @@ def decode(body: bytes, max_bytes: int = MAX_MESSAGE_BYTES) -> Any:
 
 
 def _check_depth(value: Any) -> None:
-    """Iterative depth check: a recursive walk could itself be driven into RecursionError.
+    """Level by level, without recursion (a recursive walk could itself be driven into
+    RecursionError).
 
-    msgpack yields only dicts and lists as containers; a container's children are typed in
-    one C-level pass (``map(type, ...)``), so a trajectory's rows of floats cost little."""
-    stack: list[tuple[Any, int]] = [(value, 1)]
-    while stack:
-        item, depth = stack.pop()
-        if type(item) is dict:
-            children: Any = item.values()
-        elif type(item) is list:
-            children = item
-        else:
-            continue
+    msgpack yields only dicts and lists as containers. Each level's children are typed in one
+    C-level pass, and only a level that holds containers is walked in Python: a trajectory's
+    rows of floats cost one pass over all their numbers, not one per row."""
+    if type(value) is not dict and type(value) is not list:
+        return
+    level: list[Any] = [value]
+    depth = 1  # of the containers in ``level``
+    while True:
+        children = list(chain.from_iterable(c.values() if type(c) is dict else c for c in level))
         kinds = set(map(type, children))
-        if dict in kinds or list in kinds:
-            if depth >= MAX_NESTING:
-                raise ProtocolError(ErrorCode.MALFORMED, f"nesting deeper than {MAX_NESTING}")
-            stack.extend((child, depth + 1) for child in children if type(child) is dict or type(child) is list)
+        if dict not in kinds and list not in kinds:
+            return
+        if depth >= MAX_NESTING:
+            raise ProtocolError(ErrorCode.MALFORMED, f"nesting deeper than {MAX_NESTING}")
+        level = [c for c in children if type(c) is dict or type(c) is list]
+        depth += 1

@@ -36,6 +36,28 @@ def test_nesting_at_the_limit_is_accepted() -> None:
     assert decode(msgpack.packb(value)) == value
 
 
+def _deep(levels: int) -> object:
+    value: object = 1.0
+    for i in range(levels):
+        value = {"k": value} if i % 2 else [value]
+    return value
+
+
+@pytest.mark.parametrize("extra", [0, 1])
+def test_one_deep_branch_among_wide_rows_is_judged_by_its_own_depth(extra: int) -> None:
+    # The check walks a level at a time: a deep branch must not hide among rows of numbers,
+    # nor inherit their shallowness. The branch starts at depth 5: root map, data map, rows, row.
+    rows: list[object] = [[0.5] * 8 for _ in range(50)]
+    rows.insert(17, [0.5, _deep(MAX_NESTING - 4 + extra), {}])
+    message = {"data": {"trajectory": rows, "empty": []}, "status": "ok"}
+    body = msgpack.packb(message)
+    if extra:
+        with pytest.raises(ProtocolError, match="nesting"):
+            decode(body)
+    else:
+        assert decode(body) == message
+
+
 def test_oversized_body_is_refused_before_parsing() -> None:
     with pytest.raises(ProtocolError, match="exceeds"):
         decode(b"\x90" * 101, max_bytes=100)
