@@ -100,3 +100,8 @@ class PlanningCore(Protocol):
     def reset(self) -> None:
         """Drop per-episode caches (built scene geometry, IK seeds)."""
         ...
+
+    def release(self) -> None:
+        """Free what plans have evicted from the caches; the worker calls it after each reply,
+        so that freeing a scene's geometry never delays one."""
+        ...

@@ -131,7 +131,9 @@ class Checker:
     """Collision checks in the group's coordinates; joints outside the group stay at ``q_fixed``."""
 
     def __init__(self, kin: Kinematics, world: World, group: Group, q_fixed: np.ndarray,
-                 prefilter: Prefilter | None = None) -> None:
+                 prefilter: Prefilter | None = None, data: pin.Data | None = None) -> None:
+        """``data``: a ``pin.Data`` of ``kin.model`` to work in, shared with other checkers of the
+        same thread (every use runs forward kinematics first); a new one when None."""
         self._kin = kin
         self.model = kin.model
         self.world = world
@@ -143,7 +145,7 @@ class Checker:
         self.q_fixed = q_fixed
         self.prefilter = prefilter
         self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
-        self._data = self.model.createData()
+        self._data = self.model.createData() if data is None else data
         self._gdata = _exact_data(world.geometry)
         self.states_checked = 0
         self._motion_step_rad = MAX_JOINT_STEP_RAD

@@ -79,6 +79,8 @@ bookshelf_small/0076 failed 1 seed in 60 (its coarse path crossed a shelf, and e
 the replan's path cut a corner into it)."""
 WORLD_CACHE_SIZE = 16
 """Built scenes kept per core (least recently used dropped first)."""
+RETIRED_MAX = 8
+"""Evicted scenes and checkers held for :meth:`Core.release` at most (memory stays bounded)."""
 
 
 class PlanFailed(Exception):
@@ -113,6 +115,10 @@ class Core:
         self._worlds: OrderedDict[tuple, World] = OrderedDict()
         self._checkers: OrderedDict[tuple, Checker] = OrderedDict()
         self._ik: dict[tuple[str, int], IkSolver] = {}
+        self._retired: list[Any] = []
+        """Evicted worlds and checkers, oldest first, freed by :meth:`release` (or by later evictions)."""
+        self._check_data = kinematics.model.createData()
+        """Shared by this core's checkers (single-threaded; each check runs kinematics first)."""
 
     # -- public ---------------------------------------------------------------------------------
     def plan(self, job: PlanJob) -> PlanOutcome:
@@ -134,6 +140,19 @@ class Core:
     def reset(self) -> None:
         self._worlds.clear()
         self._checkers.clear()
+        self._retired.clear()
+
+    def release(self) -> None:
+        self._retired.clear()
+
+    def _retire(self, cache: OrderedDict[tuple, Any]) -> None:
+        """Evict down to WORLD_CACHE_SIZE. Freeing a scene's coal and Pinocchio data costs
+        ~0.1-0.2 ms, so it waits for :meth:`release`; for a caller that never releases, each
+        eviction past RETIRED_MAX frees the oldest retired entry (one at a time, as before)."""
+        while len(cache) > WORLD_CACHE_SIZE:
+            if len(self._retired) >= RETIRED_MAX:
+                del self._retired[0]
+            self._retired.append(cache.popitem(last=False)[1])
 
     # -- stages ---------------------------------------------------------------------------------
     def _plan(self, job: PlanJob, req: PlanRequest, timer: _Timer, t_begin: float
@@ -388,8 +407,7 @@ class Core:
         if world is None:
             world = build_world(self.kinematics, self.robot, scene, q_start_full)
             self._worlds[key] = world
-            while len(self._worlds) > WORLD_CACHE_SIZE:
-                self._worlds.popitem(last=False)
+            self._retire(self._worlds)
         else:
             self._worlds.move_to_end(key)
         return world
@@ -403,10 +421,9 @@ class Core:
         if checker is None or checker.world is not world:
             prefilter: Prefilter | None = self.prefilter_factory(self.kinematics, world) \
                 if self.prefilter_factory else None
-            checker = Checker(self.kinematics, world, group, q_start_full, prefilter)
+            checker = Checker(self.kinematics, world, group, q_start_full, prefilter, self._check_data)
             self._checkers[key] = checker
-            while len(self._checkers) > WORLD_CACHE_SIZE:
-                self._checkers.popitem(last=False)
+            self._retire(self._checkers)
         else:
             self._checkers.move_to_end(key)
         checker.q_fixed = q_start_full.copy()

@@ -122,13 +122,18 @@ def uses_link_frames(scene: SceneSnapshot, base_link: str) -> bool:
 
 def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_start: np.ndarray) -> World:
     model = kin.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, np.asarray(q_start, dtype=float))
+    placed: list[pin.Data] = []  # the start state's frames, computed only if a frame is asked for
+
+    def frames() -> pin.Data:
+        if not placed:
+            placed.append(model.createData())
+            pin.framesForwardKinematics(model, placed[0], np.asarray(q_start, dtype=float))
+        return placed[0]
 
     def frame_pose(frame_id: str | None) -> pin.SE3:
         if frame_id in (None, kin.info.base_link):
             return pin.SE3.Identity()
-        return data.oMf[body_frame_id(model, frame_id)]
+        return frames().oMf[body_frame_id(model, frame_id)]
 
     gm = pin.GeometryModel(robot.base)  # copies the objects (sharing their shapes), not the shapes
     n = robot.geometry.ngeoms
@@ -155,7 +160,7 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
         obj = att.object
         # Pose relative to the link: given in the link frame, or in another frame at the start state.
         in_link = pin.SE3.Identity() if obj.frame_id in (None, att.link_name) else \
-            data.oMf[link_frame].inverse() * frame_pose(obj.frame_id)
+            frames().oMf[link_frame].inverse() * frame_pose(obj.frame_id)
         for k, (shape, pose) in enumerate(object_shapes(obj)):
             placement = frame.placement * in_link * pose  # joint frame <- link <- object <- shape
             idx = gm.addGeometryObject(pin.GeometryObject(f"{obj.id}#{k}", frame.parentJoint, link_frame, placement,
@@ -183,7 +188,9 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             active &= ~(((ids[:, None] == ia) & (ids[None, :] == ib)) | ((ids[:, None] == ib) & (ids[None, :] == ia)))
     active |= active.T
     gm.setCollisionPairs(active, True)
-    pairs = np.argwhere(np.triu(active, 1)).astype(np.int64)  # the order setCollisionPairs adds them in
+    first, second = np.nonzero(active)  # row-major: the order setCollisionPairs adds pairs in
+    upper = first < second
+    pairs = np.column_stack([first[upper], second[upper]]).astype(np.int64)
     if len(pairs) != len(gm.collisionPairs):
         pairs = None  # not the layout assumed: World reads them from the model instead
     return World(gm, names, n, bool(world_ids or attached_ids), pairs)

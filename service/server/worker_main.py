@@ -88,6 +88,7 @@ def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
             logger.error("worker %d: plan job %d raised\n%s", index, job_id, traceback.format_exc())
             answer = ("error", job_id, type(exc).__name__)
         conn.send(answer)
+        core.release()
 
 
 def _yield_to_server() -> None:

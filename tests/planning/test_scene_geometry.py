@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import numpy as np
 from planning_support import job, mbm_job, scene_of
 
@@ -84,6 +87,27 @@ def test_repeated_plans_in_an_unchanged_scene_reuse_the_built_geometry(panda):
     assert panda._worlds[key] is worlds[key]
     panda.reset()
     assert not panda._worlds
+
+
+def test_evicted_scenes_wait_for_release_and_stay_bounded_without_it(panda):
+    # Freeing a scene's geometry is left out of the plan that evicts it (the worker releases
+    # after replying); a caller that never releases still holds a bounded number.
+    from plansidecar.service.planning.core import RETIRED_MAX, WORLD_CACHE_SIZE
+    from plansidecar.service.scenes import SceneSnapshot
+
+    panda.reset()
+    built = []
+    for version in range(WORLD_CACHE_SIZE + RETIRED_MAX + 4):
+        out = panda.plan(job(panda, {"target_joints": {"panda_joint1": 0.2}}, scene=SceneSnapshot("evict", version)))
+        assert out.reply["success"]
+        built.append(weakref.ref(panda._worlds[("evict", version)]))
+    gc.collect()
+    alive = [ref() is not None for ref in built]
+    assert alive[-WORLD_CACHE_SIZE - 1] and not any(alive[:4])  # retired: kept; the oldest: freed
+    assert sum(alive) <= WORLD_CACHE_SIZE + RETIRED_MAX
+    panda.release()
+    gc.collect()
+    assert [ref() is not None for ref in built] == [False] * (RETIRED_MAX + 4) + [True] * WORLD_CACHE_SIZE
 
 
 def test_reset_keeps_the_core_usable(panda):
