@@ -78,7 +78,7 @@ class SphereChecker:
         robot: RobotSpheres,
         self_pairs: Sequence[tuple[int, int]] | np.ndarray,
         obstacles: Sequence[Obstacle],
-        allowed: Sequence[tuple[int, int]] = (),
+        allowed: Sequence[tuple[int, int]] | np.ndarray = (),
         pair_tables: Sequence[PairTable] = (),
         max_hits: int = 256,
         robot_part: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
@@ -105,8 +105,8 @@ class SphereChecker:
         self.robot_part = robot_part
         self._o = pack_obstacles(obstacles)
         self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
-        for o, b in allowed:
-            self._mask[o, b] = 0
+        allowed_rows = np.asarray(allowed, np.int64).reshape(-1, 2)
+        self._mask[allowed_rows[:, 0], allowed_rows[:, 1]] = 0
         if not len(obstacles):
             self._mask[:] = 0
         self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))

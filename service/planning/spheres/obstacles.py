@@ -16,6 +16,7 @@ is not detected (coal does not see it either).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -83,7 +84,7 @@ def _validated(o: Obstacle, where: str) -> np.ndarray:
     if pose.shape != (4, 4) or not np.isfinite(pose).all():
         raise ValueError(f"{where}: pose must be a finite 4x4 matrix")
     if o.kind in _DIMS:
-        if len(o.dimensions) != _DIMS[o.kind] or not all(np.isfinite(d) and d >= 0 for d in o.dimensions):
+        if len(o.dimensions) != _DIMS[o.kind] or not all(math.isfinite(d) and d >= 0 for d in o.dimensions):
             raise ValueError(f"{where}: {o.kind} needs {_DIMS[o.kind]} non-negative dimensions, got {o.dimensions}")
     elif o.kind in ("voxels", "mesh"):
         if o.points is None or np.asarray(o.points).ndim != 2:
@@ -95,19 +96,18 @@ def _validated(o: Obstacle, where: str) -> np.ndarray:
     return pose
 
 
-def _primitive_rows(o: Obstacle, pose: np.ndarray) -> tuple[int, np.ndarray, float]:
-    """(kind, dims row, bounding radius about the centre)."""
-    d = np.zeros(3)
+def _primitive_rows(o: Obstacle) -> tuple[int, tuple[float, float, float], float]:
+    """(kind, dims row, bounding radius about the centre); plain floats: a scene's few
+    primitives cost less in ``math`` than in small numpy arrays."""
+    dims = [float(v) for v in o.dimensions]
     if o.kind == "sphere":
-        d[0] = o.dimensions[0]
-        bound = d[0]
-    elif o.kind == "box":
-        d[:] = 0.5 * np.asarray(o.dimensions)
-        bound = float(np.linalg.norm(d))
-    else:
-        d[0], d[1] = 0.5 * o.dimensions[0], o.dimensions[1]
-        bound = float(np.hypot(d[0], d[1])) + (d[1] if o.kind == "capsule" else 0.0)
-    return KINDS[o.kind], d, bound
+        return SPHERE, (dims[0], 0.0, 0.0), dims[0]
+    if o.kind == "box":
+        hx, hy, hz = (0.5 * v for v in dims)
+        return BOX, (hx, hy, hz), math.sqrt(hx * hx + hy * hy + hz * hz)
+    half, radius = 0.5 * dims[0], dims[1]
+    bound = math.hypot(half, radius) + (radius if o.kind == "capsule" else 0.0)
+    return KINDS[o.kind], (half, radius, 0.0), bound
 
 
 def _chunks(centres: np.ndarray) -> list[np.ndarray]:
@@ -131,7 +131,7 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
         pose = _validated(o, f"obstacle {index}")
         R, t = pose[:3, :3], pose[:3, 3]
         if o.kind in KINDS:
-            k, d, bound = _primitive_rows(o, pose)
+            k, d, bound = _primitive_rows(o)
             g_first.append(len(kind))
             g_count.append(1)
             g_center.append(t.copy())

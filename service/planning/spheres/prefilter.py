@@ -221,56 +221,63 @@ class SpherePrefilterFactory:
         ``pair_array`` its collision pairs as rows (``World.pair_array``)."""
         n_robot = 2 * n_meshes
         objects = geometry.geometryObjects
-        pairs = [tuple(p) for p in pair_array.tolist()]
-        moving = set(range(n_robot)) | {i for i in range(n_robot, geometry.ngeoms) if objects[i].parentJoint != 0}
-        for i, j in pairs:
-            if i not in moving and j not in moving:
-                moving.add(i)  # two fixed world objects: give one a tree, the pair stays checked
-        bodies = sorted(moving | {i for p in pairs for i in p if i in moving})
-        body_of = {g: k for k, g in enumerate(bodies)}
-        obstacle_ids = sorted({i for p in pairs for i in p if i not in moving})
-        obstacle_of = {g: k for k, g in enumerate(obstacle_ids)}
+        ngeoms = geometry.ngeoms
+        pairs = np.asarray(pair_array, np.int64).reshape(-1, 2)
+        moving = np.zeros(ngeoms, bool)
+        moving[:n_robot] = True
+        for g in range(n_robot, ngeoms):
+            moving[g] = objects[g].parentJoint != 0
+        for i, j in pairs[~moving[pairs[:, 0]] & ~moving[pairs[:, 1]]].tolist():
+            if not moving[i] and not moving[j]:
+                moving[i] = True  # two fixed world objects: give one a tree, the pair stays checked
+        # Pair bookkeeping as array operations: a scene has ~100 pairs, and per-pair Python
+        # loops cost ~0.1 ms of every plan whose scene is new.
+        bodies = np.flatnonzero(moving)
+        body_of = np.full(ngeoms, -1, np.int64)
+        body_of[bodies] = np.arange(len(bodies))
+        first_moves, second_moves = moving[pairs[:, 0]], moving[pairs[:, 1]]
+        mixed = first_moves != second_moves
+        moved = np.where(first_moves, pairs[:, 0], pairs[:, 1])[mixed]
+        fixed = np.where(first_moves, pairs[:, 1], pairs[:, 0])[mixed]
+        obstacle_ids = np.unique(fixed)
+        obstacle_of = np.full(ngeoms, -1, np.int64)
+        obstacle_of[obstacle_ids] = np.arange(len(obstacle_ids))
         obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
-                                     for g in obstacle_ids]
-        self_pairs, checked = [], set()
-        for i, j in pairs:
-            if i in moving and j in moving:
-                self_pairs.append((body_of[i], body_of[j]))
-            else:
-                b, o = (i, j) if i in moving else (j, i)
-                checked.add((obstacle_of[o], body_of[b]))
-        allowed = [(o, b) for o in range(len(obstacle_ids)) for b in range(len(bodies)) if (o, b) not in checked]
+                                     for g in obstacle_ids.tolist()]
+        self_pairs = body_of[pairs[first_moves & second_moves]]
+        checked = np.zeros((len(obstacle_ids), len(bodies)), bool)
+        checked[obstacle_of[fixed], body_of[moved]] = True
+        allowed = np.argwhere(~checked)
         # Robot-only bodies are the same GeometryObjects in every scene: reuse their packing.
-        key = (id(model), tuple(bodies), tuple(self_pairs)) if bodies[-1] < n_robot else None
+        key = (id(model), bodies.tobytes(), self_pairs.tobytes()) if bodies[-1] < n_robot else None
         cached = self._robot_parts.get(key) if key else None
         if cached is not None:
             robot, part = cached
             checker = SphereChecker(robot, self_pairs, obstacles, allowed, robot_part=part)
         else:
-            trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in bodies), strict=True)
-            robot = pack_bodies(model, [objects[g] for g in bodies], bodies, trees, self.params, hulls)
-            tables = self._pair_tables(model, geometry, n_meshes, pairs)
+            ids = bodies.tolist()
+            trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in ids), strict=True)
+            robot = pack_bodies(model, [objects[g] for g in ids], ids, trees, self.params, hulls)
+            tables = self._pair_tables(model, geometry, n_meshes, [tuple(p) for p in pairs.tolist()])
             checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
             if key:
                 self._robot_parts[key] = (robot, checker.robot_part)
                 while len(self._robot_parts) > 8:
                     self._robot_parts.pop(next(iter(self._robot_parts)))
-        return SpherePrefilter(checker, np.array(bodies, np.int64), np.array(obstacle_ids, np.int64),
-                               _pair_table(geometry.ngeoms, pairs, bodies, obstacle_ids))
+        return SpherePrefilter(checker, bodies.astype(np.int64), obstacle_ids.astype(np.int64),
+                               _pair_table(ngeoms, pairs, bodies, obstacle_ids))
 
 
-def _pair_table(ngeoms: int, pairs: list[tuple[int, int]], bodies: list[int], obstacles: list[int]) -> np.ndarray:
+def _pair_table(ngeoms: int, pairs: np.ndarray, bodies: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     """int64[2, B, M]: [0, body, obstacle] and [1, body, body] -> collision pair index, -1 if none."""
     index = np.full((ngeoms, ngeoms), -1, np.int64)
-    if pairs:
-        p = np.array(pairs, np.int64)
-        k = np.arange(len(p))
-        index[p[:, 0], p[:, 1]] = k
-        index[p[:, 1], p[:, 0]] = k
-    b = np.array(bodies, np.int64)
+    if len(pairs):
+        k = np.arange(len(pairs))
+        index[pairs[:, 0], pairs[:, 1]] = k
+        index[pairs[:, 1], pairs[:, 0]] = k
     m = max(len(bodies), len(obstacles), 1)
     table = np.full((2, len(bodies), m), -1, np.int64)
-    if obstacles:
-        table[0, :, : len(obstacles)] = index[np.ix_(b, np.array(obstacles, np.int64))]
-    table[1, :, : len(bodies)] = index[np.ix_(b, b)]
+    if len(obstacles):
+        table[0, :, : len(obstacles)] = index[np.ix_(bodies, obstacles)]
+    table[1, :, : len(bodies)] = index[np.ix_(bodies, bodies)]
     return table
