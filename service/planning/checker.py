@@ -146,6 +146,9 @@ class Checker:
         self.prefilter = prefilter
         self._scanner: Any = prefilter if getattr(prefilter, "scans", False) else None
         self._data = self.model.createData() if data is None else data
+        # Built now although 14 % of MBM plans never use it: it is the scene's setup, and built
+        # lazily its ~0.15 ms landed in whichever stage first needed an exact check.
+        self._gdata = _exact_data(world.geometry)
         self.states_checked = 0
         self._motion_step_rad = MAX_JOINT_STEP_RAD
 
@@ -175,12 +178,6 @@ class Checker:
     def max_point_step_m(self) -> float:
         """Largest distance (metres) a collision point moves between two checked states."""
         return max_point_step(self._kin, self.world, self.group) * MAX_JOINT_STEP_RAD
-
-    @cached_property
-    def _gdata(self) -> pin.GeometryData:
-        """Exact-check data, built on first use: ~0.15 ms per scene, and 14 % of MBM plans never
-        need it (their sphere hits are settled by certainty or containment)."""
-        return _exact_data(self.world.geometry)
 
     # Mesh-only machinery, built on first use (a scanning prefilter rarely needs it).
     @cached_property
