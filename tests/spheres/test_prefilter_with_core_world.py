@@ -63,3 +63,25 @@ def test_a_world_with_an_unsupported_shape_gets_no_prefilter(core_robot, sphere_
     factory = SpherePrefilterFactory(cache_dir=str(sphere_cache))
     assert factory(kin, world) is None
     assert "Halfspace" in (factory.last_error or "")
+
+
+@pytest.mark.parametrize("apart", [False, True])
+def test_a_checked_pair_of_two_fixed_world_objects_stays_checked(core_robot, sphere_cache, apart) -> None:
+    # One of them gets a sphere tree (as if it moved), so the prefilter still mirrors the pair.
+    import coal
+
+    kin, robot = core_robot
+    world = world_for(kin, robot, {"collision_objects": []})
+    far = pin.SE3(np.eye(3), np.array([3.0, 3.0, 0.0]))
+    other = pin.SE3(np.eye(3), np.array([3.0, 3.0, 0.5 if apart else 0.05]))
+    gm = world.geometry
+    a = gm.addGeometryObject(pin.GeometryObject("crate_a", 0, 0, far, coal.Box(0.2, 0.2, 0.2)))
+    b = gm.addGeometryObject(pin.GeometryObject("crate_b", 0, 0, other, coal.Box(0.2, 0.2, 0.2)))
+    gm.addCollisionPair(pin.CollisionPair(a, b))
+    prefilter = SpherePrefilterFactory(cache_dir=str(sphere_cache))(kin, world)
+    assert prefilter is not None and a in prefilter.body_geometry.tolist()
+    q = np.asarray(kin.home, dtype=float)[None, :]  # the robot alone is free there
+    gdata = pin.GeometryData(gm)
+    collides = pin.computeCollisions(kin.model, kin.model.createData(), gm, gdata, q[0], False)
+    assert collides == (not apart) and gdata.collisionResults[len(gm.collisionPairs) - 1].isCollision() == (not apart)
+    assert bool(prefilter.certainly_free(q)[0]) == apart
