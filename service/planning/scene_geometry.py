@@ -20,7 +20,7 @@ state (MoveIt does the same when an object is added).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import coal
 import numpy as np
@@ -122,13 +122,12 @@ def uses_link_frames(scene: SceneSnapshot, base_link: str) -> bool:
 
 def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_start: np.ndarray) -> World:
     model = kin.model
-    placed: list[pin.Data] = []  # the start state's frames, computed only if a frame is asked for
-
+    @cache
     def frames() -> pin.Data:
-        if not placed:
-            placed.append(model.createData())
-            pin.framesForwardKinematics(model, placed[0], np.asarray(q_start, dtype=float))
-        return placed[0]
+        """The start state's frames, computed only if an object names one."""
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, np.asarray(q_start, dtype=float))
+        return data
 
     def frame_pose(frame_id: str | None) -> pin.SE3:
         if frame_id in (None, kin.info.base_link):

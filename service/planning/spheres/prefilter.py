@@ -264,8 +264,7 @@ class SpherePrefilterFactory:
                 self._robot_parts[key] = (robot, checker.robot_part)
                 while len(self._robot_parts) > 8:
                     self._robot_parts.pop(next(iter(self._robot_parts)))
-        return SpherePrefilter(checker, bodies.astype(np.int64), obstacle_ids.astype(np.int64),
-                               _pair_table(ngeoms, pairs, bodies, obstacle_ids))
+        return SpherePrefilter(checker, bodies, obstacle_ids, _pair_table(ngeoms, pairs, bodies, obstacle_ids))
 
 
 def _pair_table(ngeoms: int, pairs: np.ndarray, bodies: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
