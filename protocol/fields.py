@@ -36,7 +36,10 @@ def number(value: Any, field: str, *, code: str = _INVALID) -> float:
     kind = type(value)
     if kind is not float and kind is not int and (isinstance(value, bool) or not isinstance(value, int | float)):
         raise fail(field, f"expected a number, got {type(value).__name__}", code)
-    result = float(value)
+    try:
+        result = float(value)
+    except OverflowError:  # an int past float's range (msgpack cannot carry one; a caller can)
+        raise fail(field, "must be finite", code) from None
     if not math.isfinite(result):
         raise fail(field, "must be finite", code)
     return result

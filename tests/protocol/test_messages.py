@@ -117,3 +117,14 @@ def test_reply_builders_put_the_code_first() -> None:
     assert plan_failure(PlanStatus.NO_IK_SOLUTION, "pose")["status"] == "no_ik_solution:pose"
     assert error_reply(ErrorCode.OVERLOADED, "queue full") == {"error": "overloaded:queue full"}
     assert error_reply(ErrorCode.UNAUTHORIZED) == {"error": "unauthorized"}
+
+
+def test_an_int_past_floats_range_is_refused_as_invalid_not_raised_as_overflow() -> None:
+    # msgpack cannot carry one, but a Python caller of the client can pass it.
+    from plansidecar.protocol import ProtocolError, parse_plan
+    from plansidecar.protocol.world import parse_collision_object
+
+    with pytest.raises(ProtocolError, match="finite"):
+        parse_collision_object({"id": "a", "primitives": [{"type": "sphere", "dimensions": [10**400]}]}, "x")
+    with pytest.raises(ProtocolError, match="finite"):
+        parse_plan({"joint_state": [0.0] * 7, "target_joints": {"panda_joint1": 10**400}})
