@@ -284,7 +284,54 @@ def _shapes(obj: Mapping[str, Any], kind: str, where: str) -> tuple[list[Any], l
     return shapes, poses or [IDENTITY] * len(shapes)
 
 
+def _plain_object(value: Any) -> CollisionObject | None:
+    """The object when it is what a scene is mostly made of -- an ``add`` of primitives at
+    plain poses in the base frame -- else None, and :func:`parse_collision_object` names what
+    is wrong. The same checks and arithmetic as the full parse, so the same object; no field
+    names are formatted on this path (a world's objects are parsed by the client before
+    sending and again by the server, each in ~12 us through the full path)."""
+    if type(value) is not dict or value.get("operation", "add") != "add":
+        return None
+    if value.get("pose") is not None or value.get("header") is not None:
+        return None
+    if value.get("meshes") is not None or value.get("mesh_poses") is not None:
+        return None
+    obj_id, raw = value.get("id"), value.get("primitives")
+    if type(obj_id) is not str or not f.OBJECT_ID_PATTERN.match(obj_id):
+        return None
+    if type(raw) is not list or not 0 < len(raw) <= MAX_SHAPES_PER_OBJECT:
+        return None
+    raw_poses = value.get("primitive_poses")
+    if raw_poses is None or raw_poses == []:
+        poses: list[Pose | None] = [IDENTITY] * len(raw)
+    elif type(raw_poses) is list and len(raw_poses) == len(raw):
+        poses = [_plain_pose(p) for p in raw_poses]
+    else:
+        return None
+    primitives = []
+    for p, pose in zip(raw, poses, strict=True):
+        if pose is None or type(p) is not dict:
+            return None
+        kind, dims = p.get("type"), p.get("dimensions")
+        if type(kind) is not str or type(dims) is not list:
+            return None
+        kind = kind.lower()
+        if len(dims) != PRIMITIVE_DIMENSIONS.get(kind, -1):
+            return None
+        sizes = []
+        for d in dims:
+            size_kind = type(d)  # exact types: bool is refused by the full parse
+            if (size_kind is not float and size_kind is not int) or not 0 < d <= MAX_DIMENSION_M:  # and NaN
+                return None
+            sizes.append(float(d))
+        primitives.append(Primitive(kind, tuple(sizes), pose))
+    return CollisionObject(obj_id, "add", None, IDENTITY, tuple(primitives))
+
+
 def parse_collision_object(value: Any, where: str, budget: _Budget | None = None) -> CollisionObject:
+    plain = _plain_object(value)
+    if plain is not None:
+        return plain
     budget = budget or _Budget()
     if not isinstance(value, dict):
         raise _invalid(where, f"expected a collision object map, got {type(value).__name__}")
