@@ -118,8 +118,9 @@ def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray) 
 
 @nb.njit(cache=True)
 def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, stop_at_first_state, hits):
-    rb, ob, tb, mask, active, pairs, _scratch, _stamps = unpack(f, i, u, layout, sf, si, su, slayout)
-    return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits)
+    rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
+    return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, scratch,
+                        owner_stamp)
 
 
 @nb.njit(**HOT)

@@ -395,16 +395,8 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
     return n_hits
 
 
-@nb.njit(cache=True)
-def _scratch(rb, ob):
-    nj = rb.parent.shape[0]
-    nbody = rb.body_root.shape[0]
-    return (np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nbody, 3, 3)), np.empty((nbody, 3)),
-            np.empty((2, _STACK), np.int64), np.empty((2, 3)), np.full(max(ob.n_owners, 1), -1, np.int64))
-
-
 def scratch_arrays(n_joints: int, n_bodies: int, nv: int) -> list[np.ndarray]:
-    """The work buffers of the allocation-free entry points (see :func:`scan_polyline`) that
+    """The work buffers of the kernels' entry points (see :func:`scan_polyline`) that
     depend on the robot only, in the order :func:`flat.unpack` reads them; the per-scene owner
     stamps are the scene part's. Packed with the robot part, so every scene of those moving
     bodies shares one set: the kernels hold the GIL (two calls never overlap), and every call
@@ -424,11 +416,14 @@ def fresh_stamps(owner_stamp):
 
 
 @nb.njit(cache=True)
-def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits):
+def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, scratch,
+                 owner_stamp):
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
-    at the first state with a hit (later states stay 0 and unchecked)."""
-    jr, jp, rot, pos, stacks, stacks_c, owner_stamp = _scratch(rb, ob)
+    at the first state with a hit (later states stay 0 and unchecked). ``scratch``: the
+    buffers of :func:`scratch_arrays`; ``owner_stamp``: the scene's."""
+    jr, jp, rot, pos, stacks, stacks_c = scratch[:6]
+    fresh_stamps(owner_stamp)
     state_hit = np.zeros(dofs.shape[0], np.uint8)
     hit_state = np.empty(hits.shape[0], np.int64)
     n_hits = check_run(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, 0, state_hit,
