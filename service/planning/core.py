@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import time
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,7 +66,9 @@ tries fail less often than one long one; easy problems never reach the restart."
 RESTART_MIN_S = 0.1
 """Below this planning time one try keeps it all (a restart would only halve a short budget)."""
 RESTART_SEED_OFFSET = 7_919
-"""Added to the plan's seed for the restart (each replan after a failed timing adds 1_000_003)."""
+"""Added to the plan's seed for the restart (each replan adds REPLAN_SEED_OFFSET)."""
+REPLAN_SEED_OFFSET = 1_000_003
+"""Added to the plan's seed once per attempt after the first (see :func:`plan_attempts`)."""
 PLANNING_STEP_RAD = 0.04
 """Joint step (radians, any joint) of the motions OMPL and the shortcut check on a plan's first
 attempt: tentative answers, since a contact thinner than this step can hide between states.
@@ -210,9 +213,7 @@ class Core:
         vmax = group.velocity * req.max_velocity_scaling_factor
         amax = group.acceleration * req.max_acceleration_scaling_factor
         dt = req.sample_dt or DEFAULT_SAMPLE_DT_S
-        for attempt in range(PLAN_ATTEMPTS):
-            seed = job.seed + attempt * 1_000_003
-            step = PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
+        for seed, step in plan_attempts(job.seed):
             path = self._path(checker, start, goals, req, seed, deadline, timer, step)
             rows = self._timed_rows(path, checker, vmax, amax, dt, timer, step)
             if rows is not None:
@@ -428,6 +429,13 @@ class Core:
             self._checkers.move_to_end(key)
         checker.q_fixed = q_start_full.copy()
         return checker
+
+
+def plan_attempts(seed: int) -> Iterator[tuple[int, float]]:
+    """(seed, motion step) of each of the PLAN_ATTEMPTS plans: the first checks its motions
+    PLANNING_STEP_RAD apart (tentative), the replans at the gate's MAX_JOINT_STEP_RAD."""
+    for attempt in range(PLAN_ATTEMPTS):
+        yield seed + attempt * REPLAN_SEED_OFFSET, PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
 
 
 def load(spec: RobotSpec) -> Core:

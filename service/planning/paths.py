@@ -149,7 +149,7 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
           constraints: PathConstraints | None, start: np.ndarray, q_start_full: np.ndarray, frame: int,
           rng: np.random.Generator, deadline: float, timer: _Timer, timing: _Timing
           ) -> tuple[dict[str, Any], tuple[float, ...] | None]:
-    from .core import IK_TIME_SHARE, PLAN_ATTEMPTS, PLANNING_STEP_RAD, PlanFailed, _names
+    from .core import IK_TIME_SHARE, PlanFailed, _names, plan_attempts
 
     kin = core.kinematics
     t = time.perf_counter()
@@ -178,13 +178,11 @@ def _free(core: Core, job: PlanJob, req: PlanRequest, motion: MotionFields, grou
         if np.max(np.abs(g - start)) < 1e-9:
             return timing.reply(np.zeros(1), start[None, :], checker)
 
-    for attempt in range(PLAN_ATTEMPTS):
-        seed = job.seed + attempt * 1_000_003
-        step = MAX_JOINT_STEP_RAD
+    for seed, step in plan_attempts(job.seed):
         if constraints is None:
-            step = PLANNING_STEP_RAD if attempt == 0 else MAX_JOINT_STEP_RAD
             path = core._path(checker, start, goals, req, seed, deadline, timer, step)
         else:
+            step = MAX_JOINT_STEP_RAD  # constrained motions are always checked at the gate's step
             path = _constrained_path(checker, constraints, start, goals, req, seed, deadline, timer)
         if path is None:
             continue
