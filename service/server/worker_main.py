@@ -110,8 +110,9 @@ def _own_autogroup() -> None:
     Under autogroup scheduling (Linux with ``kernel.sched_autogroup_enabled``, for processes
     outside any cgroup) the CPU is shared between sessions first and nice orders tasks only
     within one. A server whose session is not its clients' (another terminal, a daemon, the
-    benchmark) with two busy workers then held the cores against every client at full weight: bench ping p99 31.7 / 34.2 ms at 8 / 16 clients, against 7.9 / 13.6 ms with each
-    worker in its own session at group nice 10 (bench/RESULTS.md, session 4). Raising a
+    benchmark) with two busy workers then held the cores against every client at full weight:
+    bench ping p99 31.7 / 34.2 ms at 8 / 16 clients, against 7.9 / 13.6 ms with each worker
+    in its own session at group nice 10 (bench/RESULTS.md, session 4). Raising a
     group's nice needs no privilege. Where autogroup is off or a cgroup (systemd, a container)
     holds the server, the file is absent or ignored and the per-process nice above still orders
     the workers below the event loop.
