@@ -90,7 +90,8 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
     plans_total = plans_per_client * clients
     work = [problems[(j * 7) % len(problems)] for j in range(plans_total)]
     streams = [work[i::clients] for i in range(clients)]
-    processes = [ctx.Process(target=_client_main, args=(endpoint, i, streams[i], planning_time_s, ready, go, stop, results))
+    processes = [ctx.Process(target=_client_main,
+                             args=(endpoint, i, streams[i], planning_time_s, ready, go, stop, results))
                  for i in range(clients)]
     prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
     everyone = [prober, *processes]
