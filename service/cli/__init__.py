@@ -15,6 +15,9 @@ from collections.abc import Sequence
 
 SUBCOMMANDS = ("serve", "ping", "keygen", "robots", "plan", "plot", "view")
 
+SECRET_VALUED = ("--api-token", "--token", "--curve-secret-key", "--curve-server-key")
+"""Options whose value is a key or token, which may begin with '-' (Z85 has it in its alphabet)."""
+
 
 class CliError(Exception):
     """A mistake the user can fix: printed as one line, exit status 2."""
@@ -34,8 +37,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def attach_secret_values(argv: Sequence[str]) -> list[str]:
+    """``--curve-server-key -abc…`` → ``--curve-server-key=-abc…``.
+
+    argparse reads a value that begins with '-' as the next option, so one key in 85 would be
+    refused as "expected one argument". Only the options in :data:`SECRET_VALUED` are joined:
+    elsewhere a leading '-' still means an option, as the user expects.
+    """
+    out: list[str] = []
+    items = iter(argv)
+    for arg in items:
+        if arg == "--":
+            out.append(arg)
+            out.extend(items)
+            break
+        value = next(items, None) if arg in SECRET_VALUED else None
+        out.append(arg if value is None else f"{arg}={value}")
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(attach_secret_values(sys.argv[1:] if argv is None else argv))
     try:
         return int(args.run(args) or 0)
     except CliError as exc:

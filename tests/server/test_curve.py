@@ -17,6 +17,8 @@ SERVER_PUBLIC = "hnUo?[%FA6D-OdeM^%{o83foEupM=C{6.}F9gW)e"
 SERVER_SECRET = "U76p4=)Tmtw!15{]JMM=r}Z}9{7HW&pq42!)t#8]"
 """Test-only keys, the same as tests/client/test_client_curve.py (one server per session)."""
 CURVE_ARGS = ("--workers", "1", "--curve-secret-key", SERVER_SECRET)
+DASHED_PUBLIC = "-9L$cN]zRazd^l/@0kdS8z%e{]XlQa2iNXanth1F"
+"""A real public key that begins with '-', as one Z85 key in 85 does (argparse took it for an option)."""
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +61,8 @@ def test_ping_command_needs_the_server_key(curve_server, tmp_path: Path) -> None
     assert cli("ping", "--port", port, "--timeout-ms", "500").returncode == 1
     assert cli("ping", "--port", port, "--curve-server-key", SERVER_PUBLIC).returncode == 0
     assert cli("ping", "--port", port, env={"PLANSIDECAR_CURVE_SERVER_KEY": SERVER_PUBLIC}).returncode == 0
-    wrong = zmq.curve_keypair()[0].decode()
-    assert cli("ping", "--port", port, "--curve-server-key", wrong, "--timeout-ms", "500").returncode == 1
+    for wrong in (zmq.curve_keypair()[0].decode(), DASHED_PUBLIC):
+        assert cli("ping", "--port", port, "--curve-server-key", wrong, "--timeout-ms", "500").returncode == 1
 
 
 def test_ping_beside_the_server_derives_the_key_from_its_secret(curve_server, tmp_path: Path) -> None:
@@ -90,10 +92,10 @@ def test_keygen_prints_a_matching_pair() -> None:
     assert zmq.curve_public(secret.encode()).decode() == public
 
 
-@pytest.mark.parametrize("key", ["not-a-key", "x" * 39 + '"', SERVER_PUBLIC[:20]])
+@pytest.mark.parametrize("key", ["not-a-key", "x" * 39 + '"', SERVER_PUBLIC[:20], "-" + SERVER_SECRET[1:30]])
 def test_serve_refuses_a_bad_curve_key_without_echoing_it(key: str) -> None:
     result = cli("serve", "--workers", "1", "--port", str(free_port()), "--curve-secret-key", key)
-    assert result.returncode == 2 and "--curve-secret-key" in result.stderr
+    assert result.returncode == 2 and "plansidecar serve: --curve-secret-key: " in result.stderr  # ours, not argparse's
     assert key not in result.stderr
 
 
