@@ -105,3 +105,36 @@ def test_only_solid_convex_bodies_get_hull_data() -> None:
     mesh.addTriangles(np.array([[0, 1, 2]]))
     mesh.endModel()
     assert len(hull_of(mesh)[0]) == 0
+
+
+def test_a_planner_check_stops_at_a_certain_contact_and_otherwise_reports_every_row(mbm_panda: Robot,
+                                                                                    sphere_cache) -> None:
+    # UNTIL_CERTAIN (the planner's checks) against ALL_ROWS on the same states: the same rows
+    # up to a certain one, which ends the state; without one, every row.
+    from plansidecar.service.planning.spheres import flat
+    from plansidecar.service.planning.spheres.kernels import ALL_ROWS, UNTIL_CERTAIN
+
+    robot, _, spheres = hull_robot(mbm_panda, sphere_cache)
+    rng = np.random.default_rng(11)
+    stopped = full = 0
+    for s in range(8):
+        obstacles = [o for o in random_obstacles(rng, 12) if o.kind in ("box", "cylinder")]
+        checker = SphereChecker(spheres, [], obstacles)
+        hits = np.zeros_like(checker._hits)
+        for q in robot.random_states(100, 70 + s):
+            q = np.ascontiguousarray(q)
+            every = flat.check_states_flat(*checker._flat, q[None, :], ALL_ROWS, False, hits)
+            every_rows = hits[:every[2]].copy()
+            _, _, n = flat.check_states_flat(*checker._flat, q[None, :], UNTIL_CERTAIN, False, hits)
+            rows = hits[:n]
+            assert np.array_equal(rows, every_rows[:n])
+            certain = np.flatnonzero(every_rows[:, 0] == HIT_CERTAIN)
+            if len(certain):
+                assert n == certain[0] + 1  # the first certain row ends it
+                stopped += n < len(every_rows)
+            else:
+                assert n == len(every_rows)
+                full += n > 0
+            one = flat.state_hits_flat(*checker._flat, q, checker._hits, checker._flag1, checker._row_state)
+            assert one == (-1 if len(certain) else len(every_rows))
+    assert stopped > 10 and full > 5  # both cases really ran (30 and 11 with these seeds)

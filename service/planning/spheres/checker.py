@@ -20,6 +20,7 @@ from .robot import RobotSpheres
 
 HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE, HIT_CERTAIN = (
     k.HIT_OBSTACLE, k.HIT_SELF, k.HIT_INSIDE, k.HIT_SELF_INSIDE, k.HIT_CERTAIN)
+ALL_ROWS, FIRST_ROW, UNTIL_CERTAIN = k.ALL_ROWS, k.FIRST_ROW, k.UNTIL_CERTAIN
 
 ConfirmCollision = Callable[[np.ndarray, np.ndarray], bool]
 """``confirm(dof, hits) -> True if the state really collides``; ``hits`` int64[h, 3] rows
@@ -139,7 +140,7 @@ class SphereChecker:
         state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
         False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
         dofs = self._dofs(states).reshape(-1, self.nv)
-        flags, hit_state, n = flat.check_states_flat(*self._flat, dofs, not all_pairs, stop_at_first, self._hits)
+        flags, hit_state, n = flat.check_states_flat(*self._flat, dofs, ALL_ROWS if all_pairs else FIRST_ROW, stop_at_first, self._hits)
         return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
 
     def first_maybe_colliding(self, states: np.ndarray) -> int:
@@ -161,7 +162,7 @@ class SphereChecker:
         hit_q = np.empty((max_hit_states, self.nv))
         positions = np.empty(max_hit_states, np.int64)
         nxt, n_states, n_rows, total = flat.scan_polyline_flat(
-            *self._flat, w, float(max_step_rad), include_first, start, max_hit_states, False, hit_q, self._hits,
+            *self._flat, w, float(max_step_rad), include_first, start, max_hit_states, ALL_ROWS, hit_q, self._hits,
             positions, self._row_state)
         return ScanResult(int(nxt), int(total), hit_q[:n_states].copy(), positions[:n_states].copy(),
                           self._hits[:n_rows].copy(), self._row_state[:n_rows].copy())

@@ -17,7 +17,15 @@ import numba as nb
 import numpy as np
 
 from .jit import HOT
-from .kernels import PackedRobot, check_run, check_states, fresh_stamps, scan_polyline
+from .kernels import (
+    HIT_CERTAIN,
+    UNTIL_CERTAIN,
+    PackedRobot,
+    check_run,
+    check_states,
+    fresh_stamps,
+    scan_polyline,
+)
 from .obstacles import PackedObstacles
 from .pair_tables import PackedTables
 
@@ -117,28 +125,32 @@ def scene_part_arrays(o: PackedObstacles, mask: np.ndarray, active: np.ndarray) 
 
 
 @nb.njit(cache=True)
-def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, first_only, stop_at_first_state, hits):
+def check_states_flat(f, i, u, layout, sf, si, su, slayout, dofs, rows, stop_at_first_state, hits):
     rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
-    return check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, scratch,
+    return check_states(rb, ob, mask, active, pairs, tb, dofs, rows, stop_at_first_state, hits, scratch,
                         owner_stamp)
 
 
 @nb.njit(**HOT)
 def scan_polyline_flat(f, i, u, layout, sf, si, su, slayout, waypoints, max_step, include_first, start,
-                       max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state):
+                       max_hit_states, rows, hit_q, hits, hit_position, hit_row_state):
     rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
     return scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start,
-                         max_hit_states, first_only, hit_q, hits, hit_position, hit_row_state, scratch, owner_stamp)
+                         max_hit_states, rows, hit_q, hits, hit_position, hit_row_state, scratch, owner_stamp)
 
 
 @nb.njit(**HOT)
 def state_hits_flat(f, i, u, layout, sf, si, su, slayout, dof, hits, flag, row_state):
-    """Hit rows of one state (all pairs) into ``hits``; returns their count (0: certainly free).
-    ``flag`` (uint8[1]) and ``row_state`` (int64[len(hits)]) are the caller's scratch buffers."""
+    """Hit rows of one state into ``hits`` (all of them, unless one proves contact); returns
+    their count: 0 when the state is certainly free, -1 when it certainly collides (a
+    HIT_CERTAIN row, the last one written). ``flag`` (uint8[1]) and ``row_state``
+    (int64[len(hits)]) are the caller's scratch buffers."""
     rb, ob, tb, mask, active, pairs, scratch, owner_stamp = unpack(f, i, u, layout, sf, si, su, slayout)
     jr, jp, rot, pos, stacks, stacks_c = scratch[:6]
     fresh_stamps(owner_stamp)
     flag[0] = 0
-    n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), False, False, hits, 0, flag,
-                  row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
+    n = check_run(rb, ob, mask, active, pairs, tb, dof.reshape((1, dof.shape[0])), UNTIL_CERTAIN, False, hits, 0,
+                  flag, row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
+    if 0 < n <= hits.shape[0] and hits[n - 1, 0] == HIT_CERTAIN:
+        return -1
     return min(n, hits.shape[0])

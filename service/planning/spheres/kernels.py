@@ -31,6 +31,12 @@ from .kinematics import body_world_poses, joint_world_poses
 from .obstacles import BOX, CAPSULE, CONE, CYLINDER, SPHERE
 
 HIT_OBSTACLE, HIT_SELF, HIT_INSIDE, HIT_SELF_INSIDE, HIT_CERTAIN = 0, 1, 2, 3, 4
+
+ALL_ROWS, FIRST_ROW, UNTIL_CERTAIN = 0, 1, 2
+"""Which hit rows a state check records (its ``rows`` argument): all of them (the property
+tests, diagnostics), its first (a yes/no), or all unless one proves contact. The planner uses
+the last: a HIT_CERTAIN row decides the state, and 78 % of the states OMPL asks about on the
+MBM problems hold one, 89 % of them as their first row."""
 HULL_MARGIN_M = 1e-4
 """A separating plane proves a hull and a solid apart only with this much room on its sides
 (the sphere trees' margin; far above rounding, and above the exact check's 5e-5 m)."""
@@ -301,7 +307,7 @@ def _record(hits, n_hits, kind, a, b):
 
 
 @nb.njit(**_HOT)
-def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first_state, hits, n_hits, state_hit,
+def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state, hits, n_hits, state_hit,
               hit_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, stamp0):
     """Checks states[n, nv] in order, appending their hit rows to ``hits`` from row ``n_hits``;
     returns the new count (may exceed ``hits``' rows: only the first fit). ``state_hit[s]`` is
@@ -310,7 +316,8 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
 
     ``mask[owner, body]`` = 0 skips an allowed obstacle/body pair (``active[body]`` = 0 when
     all of the body's obstacle pairs are skipped); ``pairs[p] = (a, b)`` are the body pairs
-    checked for self-collision; ``first_only`` stops each state at its first hit row.
+    checked for self-collision; ``rows`` (:data:`ALL_ROWS`, :data:`FIRST_ROW`, :data:`UNTIL_CERTAIN`)
+    says where a state's checks may stop.
     ``stamp0 + s`` must be unique per state over the life of ``owner_stamp`` (one row per
     obstacle owner and body). The loop over states lives here, not in the callers: each call
     of a function this size has a fixed cost comparable to checking a state.
@@ -364,7 +371,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
                     if kind >= 0:
                         owner_stamp[o] = stamp
                         n_hits = _record(hits, n_hits, kind, b, o)
-                        if first_only:
+                        if rows == FIRST_ROW or (rows == UNTIL_CERTAIN and kind == HIT_CERTAIN):
                             done = True
                             break
         if not done:
@@ -384,7 +391,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, first_only, stop_at_first
                         kind = HIT_SELF_INSIDE
                 if kind >= 0:
                     n_hits = _record(hits, n_hits, kind, a, b)
-                    if first_only:
+                    if rows == FIRST_ROW:
                         break
         if n_hits > before:
             state_hit[s] = 1
@@ -416,7 +423,7 @@ def fresh_stamps(owner_stamp):
 
 
 @nb.njit(cache=True)
-def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, scratch,
+def check_states(rb, ob, mask, active, pairs, tb, dofs, rows, stop_at_first_state, hits, scratch,
                  owner_stamp):
     """Checks dofs[n, nv] in order. Returns (state_hit uint8[n], hit_state int64[H], H) where
     rows hits[:H] belong to states hit_state[:H]; with ``stop_at_first_state`` the scan ends
@@ -426,7 +433,7 @@ def check_states(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_firs
     fresh_stamps(owner_stamp)
     state_hit = np.zeros(dofs.shape[0], np.uint8)
     hit_state = np.empty(hits.shape[0], np.int64)
-    n_hits = check_run(rb, ob, mask, active, pairs, tb, dofs, first_only, stop_at_first_state, hits, 0, state_hit,
+    n_hits = check_run(rb, ob, mask, active, pairs, tb, dofs, rows, stop_at_first_state, hits, 0, state_hit,
                        hit_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, 0)
     return state_hit, hit_state, min(n_hits, hits.shape[0])
 
@@ -481,7 +488,7 @@ def polyline_steps(waypoints, max_step):
 
 
 @nb.njit(**_HOT)
-def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, scratch,
+def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, rows, hits, n_hits, flags, scratch,
                 checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states):
     """Checks buf[:m] (a stretch of a polyline scan) in order, recording each hit state.
     Returns (n_hits, n_states, checked, position to resume from, or -1 to go on scanning)."""
@@ -493,7 +500,7 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
             flags[t] = 0
         before = n_hits
         # check_run marks the rows it adds with their index in buf[i:m]; relabelled below
-        n_hits = check_run(rb, ob, mask, active, pairs, tb, buf[i:m], first_only, True, hits, n_hits, flags[: m - i],
+        n_hits = check_run(rb, ob, mask, active, pairs, tb, buf[i:m], rows, True, hits, n_hits, flags[: m - i],
                            hit_row_state, jr, jp, rot, pos, stacks, stacks_c, owner_stamp, checked)
         j = -1
         for t in range(m - i):
@@ -516,7 +523,7 @@ def _scan_chunk(rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_onl
 
 
 @nb.njit(inline="always", **_HOT)
-def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, first_only,
+def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_first, start, max_hit_states, rows,
                   hit_q, hits, hit_position, hit_row_state, scratch, owner_stamp):
     """Checks the polyline's states in order: [waypoint 0 if include_first], then per segment
     its end state, then its interior in bisection order (linear interpolation, L-inf step
@@ -576,14 +583,14 @@ def scan_polyline(rb, ob, mask, active, pairs, tb, waypoints, max_step, include_
             position += 1
             if m == _CHUNK:
                 n_hits, n_states, checked, stop = _scan_chunk(
-                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags,
+                    rb, ob, mask, active, pairs, tb, buf, buf_position, m, rows, hits, n_hits, flags,
                     run_scratch, checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
                 m = 0
                 if stop >= 0:
                     return stop, n_states, min(n_hits, hits.shape[0]), total
     if m:
         n_hits, n_states, checked, stop = _scan_chunk(
-            rb, ob, mask, active, pairs, tb, buf, buf_position, m, first_only, hits, n_hits, flags, run_scratch,
+            rb, ob, mask, active, pairs, tb, buf, buf_position, m, rows, hits, n_hits, flags, run_scratch,
             checked, hit_q, hit_position, hit_row_state, n_states, max_hit_states)
         if stop >= 0:
             return stop, n_states, min(n_hits, hits.shape[0]), total

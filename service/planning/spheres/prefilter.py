@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import flat
-from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, SphereChecker
+from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, UNTIL_CERTAIN, SphereChecker
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -96,7 +96,7 @@ class SpherePrefilter:
         c = self.checker
         w = np.ascontiguousarray(rows_q, np.float64)
         nxt, n_states, n_rows, _total = flat.scan_polyline_flat(
-            *c._flat, w, float(max_step_rad), include_first, start, 1, False, self._hit_q, c._hits, c._position1,
+            *c._flat, w, float(max_step_rad), include_first, start, 1, UNTIL_CERTAIN, self._hit_q, c._hits, c._position1,
             c._row_state)
         if n_states == 0:
             return None
@@ -113,7 +113,7 @@ class SpherePrefilter:
         hit_q = np.empty((max_hits, c.nv))
         positions = np.empty(max_hits, np.int64)
         nxt, n_states, n_rows, _total = flat.scan_polyline_flat(
-            *c._flat, w, float(max_step_rad), include_first, start, max_hits, False, hit_q, c._hits, positions,
+            *c._flat, w, float(max_step_rad), include_first, start, max_hits, UNTIL_CERTAIN, hit_q, c._hits, positions,
             c._row_state)
         rows, owner = c._hits[:n_rows], c._row_state[:n_rows]
         complete = n_rows < self._cap  # an overflow may have cut any of the states' rows short
@@ -124,6 +124,8 @@ class SpherePrefilter:
         """The hit of one state ``q_full[nq]`` (float64, contiguous), None when certainly free."""
         c = self.checker
         n = flat.state_hits_flat(*c._flat, q_full, c._hits, c._flag1, c._row_state)
+        if n < 0:
+            return SphereHit(q_full.copy(), [], _NO_PAIRS, True, True, 1)
         return self._hit(q_full.copy(), c._hits[:n], 1) if n else None
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:
@@ -133,7 +135,7 @@ class SpherePrefilter:
         q = np.ascontiguousarray(q_full[start:], np.float64)
         if len(q) == 0:
             return None
-        flags, _hit_state, n = flat.check_states_flat(*c._flat, q, False, True, c._hits)
+        flags, _hit_state, n = flat.check_states_flat(*c._flat, q, UNTIL_CERTAIN, True, c._hits)
         hit = np.flatnonzero(flags)
         if len(hit) == 0:
             return None
