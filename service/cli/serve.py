@@ -7,7 +7,7 @@ names work on the command line, in a container and in a systemd unit::
     PLANSIDECAR_PACKAGE_DIRS (os.pathsep-separated), PLANSIDECAR_ROBOT_CONFIG, PLANSIDECAR_GROUP,
     PLANSIDECAR_WORKERS, PLANSIDECAR_API_TOKEN (or MOVEIT2_API_TOKEN), PLANSIDECAR_API_TOKEN_FILE,
     PLANSIDECAR_INSECURE, PLANSIDECAR_CURVE_SECRET_KEY, PLANSIDECAR_CURVE_SECRET_KEY_FILE,
-    PLANSIDECAR_MAX_QUEUE, PLANSIDECAR_MAX_MESSAGE_BYTES, PLANSIDECAR_DEFAULT_PLANNING_TIME,
+    PLANSIDECAR_MAX_QUEUE, PLANSIDECAR_WORKER_LINGER_MS, PLANSIDECAR_MAX_MESSAGE_BYTES, PLANSIDECAR_DEFAULT_PLANNING_TIME,
     PLANSIDECAR_DEADLINE_MARGIN, PLANSIDECAR_SHUTDOWN_TIMEOUT, PLANSIDECAR_LOG_LEVEL
 """
 
@@ -59,6 +59,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     work.add_argument("--workers", type=int, help="planning processes [PLANSIDECAR_WORKERS, default: CPU cores]")
     work.add_argument("--max-queue", type=int, help="plans waiting for a worker before 'overloaded' "
                       "[PLANSIDECAR_MAX_QUEUE, default 64]")
+    work.add_argument("--worker-linger", type=float, metavar="MS",
+                      help="after answering, a worker polls for its next job this long before sleeping; "
+                           "0 on CPU-metered hosts [PLANSIDECAR_WORKER_LINGER_MS, default 2]")
     work.add_argument("--max-message-bytes", type=int, help="largest request accepted (ZMQ_MAXMSGSIZE) "
                       "[PLANSIDECAR_MAX_MESSAGE_BYTES, default 8 MiB]")
     work.add_argument("--default-planning-time", type=float, metavar="SECONDS",
@@ -158,6 +161,7 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
         insecure=_pick(args.insecure, "PLANSIDECAR_INSECURE", _flag, False),
         curve_secret_key=curve_secret_key(args),
         max_queue=_pick(args.max_queue, "PLANSIDECAR_MAX_QUEUE", int, 64),
+        worker_linger_ms=_pick(args.worker_linger, "PLANSIDECAR_WORKER_LINGER_MS", float, 2.0),
         max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, MAX_MESSAGE_BYTES),
         default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float, 5.0),
         deadline_margin_s=_pick(args.deadline_margin, "PLANSIDECAR_DEADLINE_MARGIN", float, 3.0),

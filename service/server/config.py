@@ -10,6 +10,9 @@ from plansidecar.protocol.limits import MAX_MESSAGE_BYTES, MAX_PLANNING_TIME_S
 
 from ..planning.api import RobotSpec
 
+MAX_WORKER_LINGER_MS = 50.0
+"""Past this a lingering worker is just burning a core."""
+
 
 class ConfigError(ValueError):
     """A configuration the server refuses to start with (printed as one line)."""
@@ -32,6 +35,13 @@ class ServerConfig:
     clients holding the matching public key get through. Never logged (kept out of repr)."""
     max_queue: int = 64
     """Plan requests waiting for a worker; one more is refused with ``overloaded`` at once."""
+    worker_linger_ms: float = 2.0
+    """After answering, a worker polls its pipe this long before it sleeps (0: sleeps at once).
+
+    Agents plan in loops, and a sleeping worker's next job waits for its wake-up: on this
+    2-core VM (no guest halt polling) 2 ms gave one client -0.4 ms per plan, two clients
+    -1.9 ms, and 8 clients +11 % throughput (bench/RESULTS.md, session 6). The cost is at
+    most this much CPU per plan, and only when no job follows; set 0 on CPU-metered hosts."""
     max_message_bytes: int = MAX_MESSAGE_BYTES
     """ZMQ_MAXMSGSIZE: ZMQ drops (and disconnects) a peer sending a larger frame."""
     default_planning_time_s: float = 5.0
@@ -79,6 +89,8 @@ class ServerConfig:
             raise ConfigError("--workers must be at least 1")
         if self.max_queue < 0:
             raise ConfigError("--max-queue must be >= 0")
+        if not 0 <= self.worker_linger_ms <= MAX_WORKER_LINGER_MS:
+            raise ConfigError(f"--worker-linger must be in [0, {MAX_WORKER_LINGER_MS:g}] ms")
         if self.max_message_bytes < 1024:
             raise ConfigError("--max-message-bytes must be at least 1024")
         if not 0 < self.default_planning_time_s <= self.max_planning_time_s:

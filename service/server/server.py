@@ -65,7 +65,8 @@ class Server:
             logger.warning("serving %s without an api token (--insecure): anyone who reaches it may plan",
                            config.endpoint)
         self._bind()  # before loading workers, so a taken port fails at once
-        self._pool = WorkerPool(config.robot, config.worker_count, config.max_queue, log_level=config.log_level)
+        self._pool = WorkerPool(config.robot, config.worker_count, config.max_queue, log_level=config.log_level,
+                                linger_s=config.worker_linger_ms / 1000)
         info = await self._pool.start(config.worker_start_timeout_s)
         handlers = Handlers(config, self._pool, info, self.state)
         gate = TokenGate(config.api_token, config.bad_token_limit, config.bad_token_window_s)

@@ -38,7 +38,7 @@ SUMMARY_KEYS = ("success", "status", "error")
 """The reply fields the server reads (episode state, counters, log line)."""
 
 
-def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
+def run(conn: Connection, spec: RobotSpec, index: int, log_level: str, linger_s: float = 0.0) -> None:
     """Entry point of a worker process (multiprocessing spawn target)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -47,7 +47,7 @@ def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
     log.setup(log_level)
     code = 0
     try:
-        _serve(conn, spec, index)
+        _serve(conn, spec, index, linger_s)
     except BaseException:  # noqa: BLE001 - the process ends here either way; say why
         logger.exception("worker %d stopped by an error", index)
         code = 1
@@ -57,7 +57,7 @@ def run(conn: Connection, spec: RobotSpec, index: int, log_level: str) -> None:
         os._exit(code)
 
 
-def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
+def _serve(conn: Connection, spec: RobotSpec, index: int, linger_s: float = 0.0) -> None:
     try:
         from plansidecar.service.planning import load_core
 
@@ -89,6 +89,22 @@ def _serve(conn: Connection, spec: RobotSpec, index: int) -> None:
             answer = ("error", job_id, type(exc).__name__)
         conn.send(answer)
         core.release()
+        _linger(conn, linger_s)
+
+
+def _linger(conn: Connection, linger_s: float) -> None:
+    """Poll the pipe for up to ``linger_s`` before going back to a blocking ``recv``.
+
+    The next job of a busy server (or of an agent planning in a loop) often arrives within a
+    millisecond or two; finding it awake saves the worker's wake-up, which on a VM without
+    guest halt polling costs a host round trip (see ``ServerConfig.worker_linger_ms``).
+    """
+    if linger_s <= 0:
+        return
+    end = time.monotonic() + linger_s
+    while not conn.poll(0):
+        if time.monotonic() >= end:
+            return
 
 
 def _yield_to_server() -> None:

@@ -114,8 +114,10 @@ class _Worker:
 
 
 class WorkerPool:
-    def __init__(self, spec: RobotSpec, size: int, max_queue: int, *, log_level: str = "INFO") -> None:
+    def __init__(self, spec: RobotSpec, size: int, max_queue: int, *, log_level: str = "INFO",
+                 linger_s: float = 0.0) -> None:
         self._spec = spec
+        self._linger_s = linger_s
         self._size = size
         self._max_queue = max_queue
         self._log_level = log_level
@@ -282,7 +284,7 @@ class WorkerPool:
     def _spawn(self, index: int) -> None:
         parent_conn, child_conn = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=worker_main.run, args=(child_conn, self._spec, index, self._log_level),
+            target=worker_main.run, args=(child_conn, self._spec, index, self._log_level, self._linger_s),
             name=f"plansidecar-worker-{index}", daemon=True)
         process.start()
         child_conn.close()  # else the pipe never reports EOF when the worker dies

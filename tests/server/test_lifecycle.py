@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from server_peers import free_port
 
 PYTHON = [sys.executable, "-m", "plansidecar.service"]
@@ -29,6 +30,12 @@ def test_non_loopback_bind_without_token_is_refused() -> None:
     assert "--insecure" in result.stderr and "token" in result.stderr
 
 
+@pytest.mark.parametrize("linger_ms", ["-1", "51", "nan"])
+def test_a_worker_linger_outside_its_range_is_refused(linger_ms: str) -> None:
+    result = run_cli("serve", "--port", str(free_port()), "--workers", "1", f"--worker-linger={linger_ms}")
+    assert result.returncode == 2 and "--worker-linger must be in [0, 50] ms" in result.stderr
+
+
 def test_unknown_robot_fails_to_start_with_a_reason() -> None:
     result = run_cli("serve", "--robot", "no_such_robot", "--port", str(free_port()), "--workers", "1")
     assert result.returncode == 1
@@ -43,7 +50,7 @@ def test_taken_port_fails_to_start(plansidecar_server) -> None:
 def test_serve_help_lists_every_option() -> None:
     result = run_cli("serve", "--help")
     for option in ("--host", "--port", "--workers", "--api-token", "--urdf", "--srdf", "--package-dir",
-                   "--robot-config", "--group", "--max-queue", "--max-message-bytes", "--insecure",
+                   "--robot-config", "--group", "--max-queue", "--worker-linger", "--max-message-bytes", "--insecure",
                    "--curve-secret-key"):
         assert option in result.stdout
 

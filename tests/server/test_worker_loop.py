@@ -44,13 +44,13 @@ def real_core():
     return planning.load_core(RobotSpec("panda"))
 
 
-def _run_worker(core, jobs: list[Any], monkeypatch) -> tuple[list[str], list[tuple]]:
+def _run_worker(core, jobs: list[Any], monkeypatch, linger_s: float = 0.0) -> tuple[list[str], list[tuple]]:
     events: list[str] = []
     spy = Recorder(core, events, {"plan": "plan", "release": "release", "reset": "reset"})
     monkeypatch.setattr(planning, "load_core", lambda spec: spy)
     server_end, worker_end = Pipe()
     pipe = Recorder(worker_end, events, {"send": lambda message: f"send {message[0]}"})
-    thread = threading.Thread(target=worker_main._serve, args=(pipe, RobotSpec("panda"), 0), daemon=True)
+    thread = threading.Thread(target=worker_main._serve, args=(pipe, RobotSpec("panda"), 0, linger_s), daemon=True)
     thread.start()
     answers = [server_end.recv()]
     for job_id, job in enumerate(jobs):
@@ -78,3 +78,10 @@ def test_a_job_that_raises_is_answered_and_then_released(real_core, monkeypatch)
     events, answers = _run_worker(real_core, [None, _job(1)], monkeypatch)
     assert answers[1][:2] == ("error", 0) and answers[2][0] == "done"  # the worker kept serving
     assert events == ["send ready", "plan", "send error", "release", "plan", "send done", "release"]
+
+
+def test_a_lingering_worker_takes_its_next_job_and_its_stop_while_it_polls(real_core, monkeypatch) -> None:
+    # a linger far longer than the exchange: every job and the stop arrive while it polls
+    events, answers = _run_worker(real_core, [_job(1), _job(2)], monkeypatch, linger_s=5.0)
+    assert [a[0] for a in answers] == ["ready", "done", "done"]
+    assert events == ["send ready", *["plan", "send done", "release"] * 2]
