@@ -140,7 +140,8 @@ class SphereChecker:
         state whose spheres hit (later states are reported False, unchecked). ``all_pairs``
         False: one hit row per state is enough (cheaper when only a yes/no is needed)."""
         dofs = self._dofs(states).reshape(-1, self.nv)
-        flags, hit_state, n = flat.check_states_flat(*self._flat, dofs, ALL_ROWS if all_pairs else FIRST_ROW, stop_at_first, self._hits)
+        rows = ALL_ROWS if all_pairs else FIRST_ROW
+        flags, hit_state, n = flat.check_states_flat(*self._flat, dofs, rows, stop_at_first, self._hits)
         return StatesResult(flags.astype(bool), self._hits[:n].copy(), hit_state[:n].copy())
 
     def first_maybe_colliding(self, states: np.ndarray) -> int:

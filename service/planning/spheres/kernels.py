@@ -37,6 +37,7 @@ ALL_ROWS, FIRST_ROW, UNTIL_CERTAIN = 0, 1, 2
 tests, diagnostics), its first (a yes/no), or all unless one proves contact. The planner uses
 the last: a HIT_CERTAIN row decides the state, and 78 % of the states OMPL asks about on the
 MBM problems hold one, 89 % of them as their first row."""
+
 HULL_MARGIN_M = 1e-4
 """A separating plane proves a hull and a solid apart only with this much room on its sides
 (the sphere trees' margin; far above rounding, and above the exact check's 5e-5 m)."""
