@@ -98,7 +98,7 @@ class ScanningPrefilter(Prefilter, Protocol):
         ...
 
     def state_hit(self, q_full: np.ndarray) -> PrefilterHit | None:
-        """One state (nq,), float64 and contiguous."""
+        """One state (nq,), float64 and contiguous. A ``certain`` hit may leave ``q`` empty."""
         ...
 
 
@@ -253,7 +253,7 @@ class Checker:
             position = hit.next_position
 
     # -- the interface ------------------------------------------------------------------------
-    def state_valid(self, q_group: np.ndarray) -> bool:
+    def state_valid(self, q_group: np.ndarray | Sequence[float]) -> bool:
         self.states_checked += 1
         if self._scanner is not None:
             q = self._state_row
@@ -299,7 +299,7 @@ class Checker:
             begin = k + 1
         return True
 
-    def motion_valid(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+    def motion_valid(self, qa: np.ndarray | Sequence[float], qb: np.ndarray | Sequence[float]) -> bool:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked;
         a coarser step inside :meth:`tentative_motions`)."""
         if self._scanner is not None:

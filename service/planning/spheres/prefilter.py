@@ -45,6 +45,11 @@ class SphereHit:
     """Where to resume the scan (polyline position, or state index) after this state."""
 
 
+CERTAIN_STATE = SphereHit(np.zeros(0), [], np.zeros((0, 2), np.int64), True, True, 1)
+"""What :meth:`SpherePrefilter.state_hit` returns for a state that certainly collides: the
+verdict alone (its ``q`` is empty), since nothing is left to check there."""
+
+
 class SpherePrefilter:
     """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans.
 
@@ -125,7 +130,7 @@ class SpherePrefilter:
         c = self.checker
         n = flat.state_hits_flat(*c._flat, q_full, c._hits, c._flag1, c._row_state)
         if n < 0:
-            return SphereHit(q_full.copy(), [], _NO_PAIRS, True, True, 1)
+            return CERTAIN_STATE
         return self._hit(q_full.copy(), c._hits[:n], 1) if n else None
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:
