@@ -45,11 +45,6 @@ class SphereHit:
     """Where to resume the scan (polyline position, or state index) after this state."""
 
 
-CERTAIN_STATE = SphereHit(np.zeros(0), [], np.zeros((0, 2), np.int64), True, True, 1)
-"""What :meth:`SpherePrefilter.state_hit` returns for a state that certainly collides: the
-verdict alone (its ``q`` is empty), since nothing is left to check there."""
-
-
 class SpherePrefilter:
     """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans.
 
@@ -166,6 +161,9 @@ class SpherePrefilter:
 
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
+CERTAIN_STATE = SphereHit(np.zeros(0), [], _NO_PAIRS, True, True, 1)
+"""What :meth:`SpherePrefilter.state_hit` returns for a state that certainly collides: the
+verdict alone (its ``q`` is empty), since nothing is left to check there."""
 _FEW_ROWS = 8
 """Up to this many hit rows are turned into pair ids in plain Python (most hits have 1-3)."""
 
