@@ -44,6 +44,10 @@ spec:
             # Keep equal to resources.requests.cpu: one planning worker per requested core.
             - name: PLANSIDECAR_WORKERS
               value: "2"
+            # The HPA scales on CPU use, and a worker polling for its next job counts as CPU use
+            # (up to 2 ms per plan at light load): off here, so utilisation means planning.
+            - name: PLANSIDECAR_WORKER_LINGER_MS
+              value: "0"
             - name: PLANSIDECAR_API_TOKEN
               valueFrom:
                 secretKeyRef:
