@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 
 import pytest
+from panda_states import READY
 
 from plansidecar.client import (
     AsyncPlannerClient,
@@ -14,7 +15,6 @@ from plansidecar.client import (
     ServerError,
 )
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 POST = {"collision_objects": [{"id": "post", "primitives": [{"type": "box", "dimensions": [0.12, 0.12, 0.12]}],
                                "pose": {"position": [0.22, 0.22, 0.6]}}]}
 """A box in the straight path of joint1 0 -> 1.57 from READY: planning must go around it."""

@@ -9,6 +9,7 @@ from collections.abc import Iterator
 
 import pytest
 import zmq
+from panda_states import READY
 
 from plansidecar.client import AsyncPlannerClient, PlannerClient, PlannerPolicy, PlannerTimeoutError
 
@@ -16,7 +17,6 @@ SERVER_PUBLIC = "hnUo?[%FA6D-OdeM^%{o83foEupM=C{6.}F9gW)e"
 SERVER_SECRET = "U76p4=)Tmtw!15{]JMM=r}Z}9{7HW&pq42!)t#8]"
 """A test-only keypair; tests/server/test_curve.py uses the same, so the session starts one server."""
 CURVE_ARGS = ("--workers", "1", "--curve-secret-key", SERVER_SECRET)
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 TOKEN = "wire-visible-token-0123456789abcdef"
 MARKER = "scene_marker_object_42"
 """An object id a plan sends in its world update: readable on a plaintext wire, not on CURVE."""

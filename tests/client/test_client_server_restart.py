@@ -11,10 +11,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from panda_states import READY
 
 from plansidecar.client import PlannerClient, PlannerTimeoutError
-
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
 
 def free_port() -> int:

@@ -8,10 +8,10 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from panda_states import READY
 
 from plansidecar.client import PlannerPolicy, create_policy
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 PANDA = [f"panda_joint{i}" for i in range(1, 8)]
 MakePolicy = Callable[..., PlannerPolicy]
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from panda_states import READY
 from planning_support import DenseChecker, box, job, row_poses
 
 from plansidecar.protocol import code_of
@@ -17,7 +18,6 @@ from plansidecar.service.planning.cartesian import (
     segments_through,
 )
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 TABLE = box("table", (0.6, 0.8, 0.04), (0.5, 0.0, 0.1))
 TABLE_WORLD = {"is_diff": False, "collision_objects": [TABLE]}
 DOWN = [0.0, 1.0, 0.0, 0.0]  # tool pointing down (qw, qx, qy, qz)

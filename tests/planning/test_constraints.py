@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from panda_states import READY
 from planning_support import DenseChecker, box, job, row_poses
 
 from plansidecar.protocol import code_of
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 TIP = "panda_hand_tcp"
 DOWN = [0.0, 1.0, 0.0, 0.0]
 LEVEL_TOL = 0.1  # rad about the target's x and y axes; turning about the vertical is free

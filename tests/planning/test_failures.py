@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from panda_states import READY
 from planning_support import box, job
 
 from plansidecar.protocol import code_of
-
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
 
 def _status(core, data, world=None, **kw):

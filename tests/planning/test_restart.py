@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from panda_states import READY
 from planning_support import DATA, box, job
 
 import plansidecar.service.planning.core as core_module
@@ -18,7 +19,6 @@ from plansidecar.protocol import code_of
 from plansidecar.service.planning import RobotSpec, load_core
 from plansidecar.service.planning.core import RESTART_AFTER, RESTART_MIN_S, RESTART_SEED_OFFSET
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 WALL = box("wall", (0.12, 0.1, 0.25), (0.33, 0.0, 0.55))
 """In the hand's sweep: joint1 from -1.2 to 1.2 rad cannot pass it with the other joints held."""
 

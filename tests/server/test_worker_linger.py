@@ -7,7 +7,8 @@ import os
 import time
 from pathlib import Path
 
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+from panda_states import READY
+
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 

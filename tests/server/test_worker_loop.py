@@ -11,14 +11,13 @@ from multiprocessing import Pipe
 from typing import Any
 
 import pytest
+from panda_states import READY
 
 import plansidecar.service.planning as planning
 from plansidecar.protocol import parse_plan
 from plansidecar.service.planning import PlanJob, RobotSpec
 from plansidecar.service.scenes import SceneSnapshot
 from plansidecar.service.server import worker_main
-
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
 
 class Recorder:
