@@ -138,12 +138,11 @@ def curve_secret_key(args: argparse.Namespace) -> str | None:
 
 
 def config_from_args(args: argparse.Namespace) -> ServerConfig:
-    """The ServerConfig the options and environment describe."""
-    from plansidecar.protocol.limits import MAX_MESSAGE_BYTES
-
+    """The ServerConfig the options and environment describe (ServerConfig's defaults for the rest)."""
     from ..planning.api import RobotSpec
     from ..server import ServerConfig
 
+    defaults = ServerConfig()
     package_dirs = args.package_dirs or [d for d in os.environ.get("PLANSIDECAR_PACKAGE_DIRS", "").split(os.pathsep) if d]
     spec = RobotSpec(
         name=_pick(args.robot, "PLANSIDECAR_ROBOT", str, "panda"),
@@ -154,20 +153,21 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
         default_group=_pick(args.group, "PLANSIDECAR_GROUP", str, None),
     )
     return ServerConfig(
-        host=_pick(args.host, "PLANSIDECAR_HOST", str, "127.0.0.1"),
-        port=_pick(args.port, "PLANSIDECAR_PORT", int, 5556),
+        host=_pick(args.host, "PLANSIDECAR_HOST", str, defaults.host),
+        port=_pick(args.port, "PLANSIDECAR_PORT", int, defaults.port),
         robot=spec,
-        workers=_pick(args.workers, "PLANSIDECAR_WORKERS", int, None),
+        workers=_pick(args.workers, "PLANSIDECAR_WORKERS", int, defaults.workers),
         api_token=_token(args),
-        insecure=_pick(args.insecure, "PLANSIDECAR_INSECURE", _flag, False),
+        insecure=_pick(args.insecure, "PLANSIDECAR_INSECURE", _flag, defaults.insecure),
         curve_secret_key=curve_secret_key(args),
-        max_queue=_pick(args.max_queue, "PLANSIDECAR_MAX_QUEUE", int, 64),
-        worker_linger_ms=_pick(args.worker_linger, "PLANSIDECAR_WORKER_LINGER_MS", float, 2.0),
-        max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, MAX_MESSAGE_BYTES),
-        default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float, 5.0),
-        deadline_margin_s=_pick(args.deadline_margin, "PLANSIDECAR_DEADLINE_MARGIN", float, 3.0),
-        shutdown_timeout_s=_pick(args.shutdown_timeout, "PLANSIDECAR_SHUTDOWN_TIMEOUT", float, 30.0),
-        log_level=_pick(args.log_level, "PLANSIDECAR_LOG_LEVEL", str, "INFO").upper(),
+        max_queue=_pick(args.max_queue, "PLANSIDECAR_MAX_QUEUE", int, defaults.max_queue),
+        worker_linger_ms=_pick(args.worker_linger, "PLANSIDECAR_WORKER_LINGER_MS", float, defaults.worker_linger_ms),
+        max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, defaults.max_message_bytes),
+        default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float,
+                                      defaults.default_planning_time_s),
+        deadline_margin_s=_pick(args.deadline_margin, "PLANSIDECAR_DEADLINE_MARGIN", float, defaults.deadline_margin_s),
+        shutdown_timeout_s=_pick(args.shutdown_timeout, "PLANSIDECAR_SHUTDOWN_TIMEOUT", float, defaults.shutdown_timeout_s),
+        log_level=_pick(args.log_level, "PLANSIDECAR_LOG_LEVEL", str, defaults.log_level).upper(),
     )
 
 

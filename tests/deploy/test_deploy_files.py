@@ -52,6 +52,12 @@ def test_the_cli_env_table_is_read_from_serve_py() -> None:
             "PLANSIDECAR_API_TOKEN"} <= READ_BY_CLI
 
 
+def test_serve_with_nothing_set_is_the_server_config_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
+    from plansidecar.service.server import ServerConfig
+
+    assert server_config({}, monkeypatch) == ServerConfig()
+
+
 @pytest.mark.parametrize("path", ["Dockerfile", "docker-compose.yml", "k8s/deployment.yaml",
                                   "systemd/plansidecar.service", "README.md", "k8s/README.md"])
 def test_deploy_files_name_only_variables_the_cli_reads(path: str) -> None:
