@@ -22,6 +22,10 @@ services:
       PLANSIDECAR_WORKERS: "${PLANSIDECAR_WORKERS:-2}"
       # Required: the server refuses a non-loopback bind without a token. Never commit it.
       PLANSIDECAR_API_TOKEN: "${PLANSIDECAR_API_TOKEN:?set PLANSIDECAR_API_TOKEN (openssl rand -hex 32)}"
+      # Event loop under SCHED_RR, so ping and replies preempt busy workers; with the ulimit below.
+      # PLANSIDECAR_REALTIME_PRIORITY: "1"
+    # ulimits:
+    #   rtprio: 1
     volumes:
       # Keeps the self-collision cache across restarts (XDG_CACHE_HOME in the image).
       - plansidecar-cache:/home/plansidecar/.cache

@@ -63,6 +63,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     work.add_argument("--worker-linger", type=float, metavar="MS",
                       help="after answering, a worker polls for its next job this long before sleeping; "
                            "0 on CPU-metered hosts [PLANSIDECAR_WORKER_LINGER_MS, default 2]")
+    work.add_argument("--realtime-priority", type=int, metavar="N",
+                      help="run the event loop and ZMQ I/O threads SCHED_RR at priority N (1-99), so ping and "
+                           "replies never wait for a core behind busy workers; needs CAP_SYS_NICE or "
+                           "RLIMIT_RTPRIO >= N [PLANSIDECAR_REALTIME_PRIORITY, default 0: off]")
     work.add_argument("--max-message-bytes", type=int, help="largest request accepted (ZMQ_MAXMSGSIZE) "
                       "[PLANSIDECAR_MAX_MESSAGE_BYTES, default 8 MiB]")
     work.add_argument("--default-planning-time", type=float, metavar="SECONDS",
@@ -162,6 +166,8 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
         curve_secret_key=curve_secret_key(args),
         max_queue=_pick(args.max_queue, "PLANSIDECAR_MAX_QUEUE", int, defaults.max_queue),
         worker_linger_ms=_pick(args.worker_linger, "PLANSIDECAR_WORKER_LINGER_MS", float, defaults.worker_linger_ms),
+        realtime_priority=_pick(args.realtime_priority, "PLANSIDECAR_REALTIME_PRIORITY", int,
+                                defaults.realtime_priority),
         max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, defaults.max_message_bytes),
         default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float,
                                       defaults.default_planning_time_s),

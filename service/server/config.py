@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from plansidecar.protocol.limits import MAX_MESSAGE_BYTES, MAX_PLANNING_TIME_S
 
 from ..planning.api import RobotSpec
+from .realtime import MAX_PRIORITY as MAX_REALTIME_PRIORITY
 
 MAX_WORKER_LINGER_MS = 50.0
 """Past this a lingering worker is just burning a core."""
@@ -42,6 +43,12 @@ class ServerConfig:
     2-core VM (no guest halt polling) 2 ms gave one client -0.4 ms per plan, two clients
     -1.9 ms, and 8 clients +11 % throughput (bench/RESULTS.md, session 6). The cost is at
     most this much CPU per plan, and only when no job follows; set 0 on CPU-metered hosts."""
+    realtime_priority: int = 0
+    """SCHED_RR priority of the event loop and ZMQ I/O threads (0: the default policy).
+
+    Ping and replies then never wait for a core behind busy workers: worst-level bench ping p99
+    3.97-5.31 ms against 5.91-7.55 ms in three alternating runs (bench/RESULTS.md, session 7).
+    Needs CAP_SYS_NICE or RLIMIT_RTPRIO; the server refuses to start without it."""
     max_message_bytes: int = MAX_MESSAGE_BYTES
     """ZMQ_MAXMSGSIZE: ZMQ drops (and disconnects) a peer sending a larger frame."""
     default_planning_time_s: float = 5.0
@@ -91,6 +98,8 @@ class ServerConfig:
             raise ConfigError("--max-queue must be >= 0")
         if not 0 <= self.worker_linger_ms <= MAX_WORKER_LINGER_MS:
             raise ConfigError(f"--worker-linger must be in [0, {MAX_WORKER_LINGER_MS:g}] ms")
+        if not 0 <= self.realtime_priority <= MAX_REALTIME_PRIORITY:
+            raise ConfigError(f"--realtime-priority must be in [0, {MAX_REALTIME_PRIORITY}] (0: off)")
         if self.max_message_bytes < 1024:
             raise ConfigError("--max-message-bytes must be at least 1024")
         if not 0 < self.default_planning_time_s <= self.max_planning_time_s:

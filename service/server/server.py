@@ -18,6 +18,7 @@ import zmq.asyncio
 
 from plansidecar.protocol import ErrorCode, encode, error_reply, split_frames
 
+from . import realtime
 from .auth import TokenGate
 from .config import ConfigError, ServerConfig
 from .dispatch import Dispatcher
@@ -64,7 +65,7 @@ class Server:
         if not config.loopback and not config.api_token:
             logger.warning("serving %s without an api token (--insecure): anyone who reaches it may plan",
                            config.endpoint)
-        self._bind()  # before loading workers, so a taken port fails at once
+        self._bind_maybe_realtime()  # before loading workers, so a taken port fails at once
         self._pool = WorkerPool(config.robot, config.worker_count, config.max_queue, log_level=config.log_level,
                                 linger_s=config.worker_linger_ms / 1000)
         info = await self._pool.start(config.worker_start_timeout_s)
@@ -76,8 +77,9 @@ class Server:
         print(f"plansidecar: serving {info.name} on {config.endpoint} with {config.worker_count} workers"
               f"{' (api token required)' if gate.enabled else ''}"
               f"{f' (CURVE encrypted, server public key {curve})' if curve else ''}", flush=True)
-        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s curve=%s", info.name,
-                    config.endpoint, config.worker_count, config.max_queue, gate.enabled, curve is not None)
+        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s curve=%s realtime_priority=%d",
+                    info.name, config.endpoint, config.worker_count, config.max_queue, gate.enabled,
+                    curve is not None, config.realtime_priority)
 
     async def main_loop(self) -> None:
         await self._exit.wait()
@@ -115,6 +117,18 @@ class Server:
         loop = asyncio.get_running_loop()
         for signum in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(signum, self.handle_exit, signum)
+
+    def _bind_maybe_realtime(self) -> None:
+        """Bind; with --realtime-priority the ZMQ I/O threads start (at bind) under SCHED_RR,
+        and so does this, the event loop's thread, without passing it to the workers."""
+        priority = self.config.realtime_priority
+        if not priority:
+            self._bind()
+            return
+        try:
+            realtime.apply_to_threads(priority, self._bind)
+        except realtime.RealtimeError as exc:
+            raise ConfigError(f"--realtime-priority {priority}: {exc}") from exc
 
     def _bind(self) -> None:
         config = self.config

@@ -26,7 +26,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from ..planning.api import PlanningCore, RobotSpec
-from . import log
+from . import log, realtime
 from .reply_body import pack_reply, plain
 
 logger = logging.getLogger("plansidecar.worker")
@@ -113,6 +113,7 @@ def _yield_to_server() -> None:
     With as many workers as cores, a busy worker otherwise holds the core the event loop needs
     for its next wake-up (ping p99 was ~12-29 ms with two busy workers on two cores).
     """
+    realtime.leave()  # inherited from a real-time service manager, say: a planner must not hold a core
     try:
         os.nice(WORKER_NICENESS)
     except OSError:
