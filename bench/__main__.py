@@ -21,7 +21,7 @@ from . import concurrency, inprocess, machine, mbm, memory, report
 from .judge import Judge
 from .peers import mplib_run
 from .problems import select
-from .server import ROBOT_CONFIG, ServerOptions, ServerProcess
+from .server import ROBOT_CONFIG, ServerOptions, ServerProcess, realtime_priority
 from .stats import percentile
 from .summary import planner_summary, ratios, targets
 from .verify import CheckOptions
@@ -40,6 +40,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--problems", type=int, default=None, metavar="N",
                         help="problems per scenario (default: all 100; --quick: 10)")
     parser.add_argument("--workers", type=int, default=None, help="server workers (default: the server's)")
+    parser.add_argument("--server-realtime", choices=("auto", "on", "off"), default="auto",
+                        help="serve with --realtime-priority 1 (the event loop and ZMQ I/O threads under "
+                             "SCHED_RR); auto: where the kernel permits it (default)")
+    parser.add_argument("--prober-realtime", action="store_true",
+                        help="run the concurrency prober under SCHED_RR (a diagnosis: the ping figure then "
+                             "leaves out the prober's own wait for a core)")
     parser.add_argument("--planning-time-s", type=float, default=1.0)
     parser.add_argument("--peers", action="store_true", help="run mplib even with --quick")
     parser.add_argument("--no-mplib", action="store_true", help="skip the mplib peer")
@@ -112,10 +118,13 @@ def main(argv: list[str] | None = None) -> int:
     }
     workdir = Path(tempfile.mkdtemp(prefix="plansidecar-bench-"))
     judge = Judge(accel, options)
+    rt = realtime_priority(args.server_realtime)
+    results["server_realtime_priority"] = rt
 
     if "mbm" in suites:
         warmup = problems[:4]
-        server_options = ServerOptions(workers=args.workers, log_path=workdir / "server-mbm.log")
+        server_options = ServerOptions(workers=args.workers, realtime_priority=rt,
+                                       log_path=workdir / "server-mbm.log")
         log(f"{len(problems)} problems; server log {server_options.log_path}")
         with ServerProcess(server_options) as server:
             results["server_command"] = " ".join(server.command)
@@ -163,14 +172,17 @@ def main(argv: list[str] | None = None) -> int:
                 for p in results["summary"] if p != "mplib"}
 
     if "concurrency" in suites or "memory" in suites:
-        server_options = ServerOptions(workers=args.workers, log_path=workdir / "server-load.log")
+        server_options = ServerOptions(workers=args.workers, realtime_priority=rt,
+                                       log_path=workdir / "server-load.log")
         with ServerProcess(server_options) as server:
+            results["load_server_command"] = " ".join(server.command)
             workers = _workers_of(server.ping_reply) or args.workers
             if "concurrency" in suites:
                 log(f"concurrency levels {levels}, {plans_per_level} plans per level, {workers} workers")
                 rows = concurrency.run(server.endpoint, problems, levels, plans_per_level, args.planning_time_s,
-                                       log=log)
-                results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "levels": rows}
+                                       log=log, prober_realtime=args.prober_realtime)
+                results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "levels": rows,
+                                          "prober_realtime": args.prober_realtime}
             if "memory" in suites:
                 results["memory"] = memory.run(server, problems, memory_plans,
                                                sample_every=max(10, memory_plans // 20),

@@ -52,7 +52,14 @@ def _client_main(endpoint: str, index: int, problems: list[Problem], planning_ti
     stop.wait(LINGER_S)  # exit (and tear the interpreter down) only once the level is over
 
 
-def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
+def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any, realtime: bool = False) -> None:
+    if realtime:
+        # A diagnosis, not the target's measure: the prober then never waits for a core itself,
+        # so what remains is the server's side and the transport (bench/RESULTS.md, session 7).
+        from plansidecar.service.server import realtime as rt
+
+        rt.enter(1, children_inherit=True)  # before the client: its ZMQ I/O thread inherits it
+
     async def main() -> dict[str, Any]:
         from plansidecar.client import AsyncPlannerClient
         from plansidecar.client.errors import PlanSidecarError
@@ -81,7 +88,7 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any) -> None:
 
 
 def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_per_client: int,
-              planning_time_s: float = PLANNING_TIME_S) -> dict[str, Any]:
+              planning_time_s: float = PLANNING_TIME_S, prober_realtime: bool = False) -> dict[str, Any]:
     """One load level: ``clients`` processes x ``plans_per_client`` plans, with the prober running."""
     ctx = mp.get_context("spawn")
     ready, go, stop, results = ctx.Semaphore(0), ctx.Event(), ctx.Event(), ctx.Queue()
@@ -93,7 +100,7 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
     processes = [ctx.Process(target=_client_main,
                              args=(endpoint, i, streams[i], planning_time_s, ready, go, stop, results))
                  for i in range(clients)]
-    prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results))
+    prober = ctx.Process(target=_prober_main, args=(endpoint, ready, stop, results, prober_realtime))
     everyone = [prober, *processes]
     try:
         for p in everyone:
@@ -134,12 +141,13 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
 
 
 def run(endpoint: str, problems: Sequence[Problem], levels: Sequence[int], plans_per_level: int,
-        planning_time_s: float = PLANNING_TIME_S, log: Any = None) -> list[dict[str, Any]]:
+        planning_time_s: float = PLANNING_TIME_S, log: Any = None,
+        prober_realtime: bool = False) -> list[dict[str, Any]]:
     rows = []
     for clients in levels:
         if plans_per_level % clients:
             raise ValueError(f"plans per level ({plans_per_level}) must divide evenly among {clients} clients")
-        row = run_level(endpoint, clients, problems, plans_per_level // clients, planning_time_s)
+        row = run_level(endpoint, clients, problems, plans_per_level // clients, planning_time_s, prober_realtime)
         rows.append(row)
         if log is not None:
             log(f"concurrency {clients:>2} clients: {row['throughput_plans_per_s']:.2f} plans/s, "

@@ -82,7 +82,9 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
     if not c:
         return []
     lines = [f"Concurrency: N client processes, each planning its share of {c['plans_per_level']} plans "
-             f"(its own scene), server with {c['workers']} workers; a prober process pings every 10 ms. "
+             f"(its own scene), server with {c['workers']} workers"
+             f"{', event loop and ZMQ I/O threads under SCHED_RR' if results.get('server_realtime_priority') else ''}"
+             f"; a prober process ({'SCHED_RR' if c.get('prober_realtime') else 'default policy'}) pings every 10 ms. "
              "The last column is how late the prober's own 10 ms sleeps wake up: when it is as large as "
              "the ping p99, the delay is CPU scheduling on the shared cores rather than the server's loop.", "",
              "| clients | plans | success | throughput plans/s | x 1 client | latency median / p95 / p99 ms "

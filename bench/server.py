@@ -31,9 +31,20 @@ def free_port() -> int:
 class ServerOptions:
     workers: int | None = None
     """None: the server's default (one per core)."""
+    realtime_priority: int = 0
+    """The server's --realtime-priority (0: not passed)."""
     extra_args: Sequence[str] = field(default_factory=tuple)
     log_path: Path | None = None
     startup_timeout_s: float = 120.0
+
+
+def realtime_priority(choice: str) -> int:
+    """The --realtime-priority to serve with: ``on`` 1, ``off`` 0, ``auto`` 1 where the kernel permits it."""
+    if choice == "auto":
+        from plansidecar.service.server.realtime import permitted
+
+        return 1 if permitted(1) else 0
+    return 1 if choice == "on" else 0
 
 
 def serve_command(port: int, options: ServerOptions) -> list[str]:
@@ -41,6 +52,8 @@ def serve_command(port: int, options: ServerOptions) -> list[str]:
                "--host", "127.0.0.1", "--port", str(port), "--log-level", "WARNING"]
     if options.workers is not None:
         command += ["--workers", str(options.workers)]
+    if options.realtime_priority:
+        command += ["--realtime-priority", str(options.realtime_priority)]
     return command + list(options.extra_args)
 
 

@@ -150,8 +150,10 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         busy = [row for row in concurrency["levels"] if row["clients"] >= workers]
         if busy:
             worst = max(row["ping_ms"]["p99"] for row in busy)
+            diagnosis = concurrency.get("prober_realtime")
             add("ping p99 <= 5 ms while all workers are busy", f"{worst:.2f} ms (worst over N >= {workers})",
-                worst <= 5)
+                None if diagnosis else worst <= 5,
+                "prober under SCHED_RR (--prober-realtime): a diagnosis, not the target's measure" if diagnosis else "")
     memory = results.get("memory")
     if memory:
         add(f"RSS growth < 5 % over {memory['plans']} plans",

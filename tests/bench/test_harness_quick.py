@@ -30,3 +30,6 @@ def test_bench_plans_three_problems_through_the_server_and_judges_each(tmp_path:
     assert idle["problems"] >= 1 and idle["latency_ms"]["median"] > 0 and idle["gap_s"] > 0
     assert any(t["target"].startswith("success") for t in results["targets"])
     assert "PASS" in done.stdout or "FAIL" in done.stdout
+    # auto: the server's event loop runs SCHED_RR where the kernel permits it, and the record says so
+    assert results["server_realtime_priority"] in (0, 1)
+    assert ("--realtime-priority 1" in results["server_command"]) == (results["server_realtime_priority"] == 1)
