@@ -9,6 +9,7 @@ import resource
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from server_peers import free_port
@@ -44,6 +45,14 @@ def _unprivileged(rtprio: int) -> None:
     resource.setrlimit(resource.RLIMIT_RTPRIO, (rtprio, rtprio))
 
 
+def _run_unprivileged(command: list[str], rtprio: int, **kwargs: Any) -> subprocess.CompletedProcess[str]:
+    try:
+        return subprocess.run(command, preexec_fn=lambda: _unprivileged(rtprio), capture_output=True, text=True,
+                              **kwargs)
+    except subprocess.SubprocessError as exc:  # the preexec_fn failed: root without CAP_SETPCAP, say
+        pytest.skip(f"cannot start a process without CAP_SYS_NICE here ({exc})")
+
+
 @needs_realtime
 def test_loop_and_io_threads_run_real_time_and_workers_do_not(server_factory) -> None:
     server = server_factory("--workers", "2", "--realtime-priority", "1")
@@ -69,8 +78,7 @@ def test_refused_with_a_clear_message_where_not_permitted() -> None:
     command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot", "panda", "--port", str(free_port()),
                "--realtime-priority", "1"]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PLANSIDECAR_")}
-    done = subprocess.run(command, preexec_fn=lambda: _unprivileged(0), capture_output=True, text=True,
-                          timeout=120, env=env)
+    done = _run_unprivileged(command, 0, timeout=120, env=env)
     assert done.returncode == 1
     assert "--realtime-priority 1: SCHED_RR priority 1 refused: needs CAP_SYS_NICE or an RLIMIT_RTPRIO" in done.stderr
     assert "Traceback" not in done.stderr
@@ -85,8 +93,7 @@ def test_an_rtprio_limit_is_enough_without_the_capability() -> None:
             pytest.skip("RLIMIT_RTPRIO's hard limit is 0 here and cannot be raised (no CAP_SYS_RESOURCE)")
     probe = ("from plansidecar.service.server import realtime; "
              "print(realtime.permitted(1), realtime.permitted(2))")
-    done = subprocess.run([sys.executable, "-c", probe], preexec_fn=lambda: _unprivileged(1),
-                          capture_output=True, text=True, timeout=60)
+    done = _run_unprivileged([sys.executable, "-c", probe], 1, timeout=60)
     if done.stdout.split() == ["False", "False"]:
         pytest.skip("the kernel or a cgroup here refuses SCHED_RR even within RLIMIT_RTPRIO")
     assert done.stdout.split() == ["True", "False"], done.stderr
