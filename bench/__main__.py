@@ -21,7 +21,13 @@ from . import concurrency, inprocess, machine, mbm, memory, report
 from .judge import Judge
 from .peers import mplib_run
 from .problems import select
-from .server import ROBOT_CONFIG, ServerOptions, ServerProcess, realtime_priority
+from .server import (
+    ROBOT_CONFIG,
+    ServerOptions,
+    ServerProcess,
+    realtime_permitted,
+    realtime_priority,
+)
 from .stats import percentile
 from .summary import planner_summary, ratios, targets
 from .verify import CheckOptions
@@ -96,6 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     suites = {"mbm", "concurrency", "memory", "cartesian"} if args.suite == "all" else {args.suite}
     if args.quick:
         suites.discard("cartesian")  # ~40 s on its own: run it with --suite cartesian
+    if args.prober_realtime and "concurrency" in suites and not realtime_permitted():
+        # the prober would die at its first step and leave the level waiting for it
+        log("--prober-realtime: SCHED_RR is not permitted here (needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 1)")
+        return 2
 
     accel, accel_source = acceleration_limits()
     options = CheckOptions(max_step_rad=args.check_step_rad)

@@ -38,12 +38,17 @@ class ServerOptions:
     startup_timeout_s: float = 120.0
 
 
+def realtime_permitted() -> bool:
+    """Whether this machine lets the bench's processes use SCHED_RR priority 1."""
+    from plansidecar.service.server.realtime import permitted
+
+    return permitted(1)
+
+
 def realtime_priority(choice: str) -> int:
     """The --realtime-priority to serve with: ``on`` 1, ``off`` 0, ``auto`` 1 where the kernel permits it."""
     if choice == "auto":
-        from plansidecar.service.server.realtime import permitted
-
-        return 1 if permitted(1) else 0
+        return 1 if realtime_permitted() else 0
     return 1 if choice == "on" else 0
 
 

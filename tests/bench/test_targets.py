@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
 from typing import Any
 
+from unprivileged import run_unprivileged
+
 from bench.summary import targets
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _level(clients: int, plans_per_s: float, ping_p99: float) -> dict[str, Any]:
@@ -28,3 +34,13 @@ def test_ping_target_takes_the_worst_level_with_every_worker_busy() -> None:
 def test_a_real_time_prober_is_a_diagnosis_that_never_passes_the_target() -> None:
     check = _ping_check({"workers": 2, "levels": LEVELS[:2], "prober_realtime": True})
     assert check["pass"] is None and "diagnosis" in check["note"]
+
+
+
+def test_a_real_time_prober_where_it_is_not_permitted_stops_the_run_at_once() -> None:
+    # Without the check the prober dies at its first step and the level waits 120 s for it
+    # (past this timeout).
+    done = run_unprivileged([sys.executable, "-m", "bench", "--suite", "concurrency", "--prober-realtime", "--no-md"],
+                            cwd=REPO, timeout=60)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert "--prober-realtime: SCHED_RR is not permitted here" in done.stderr

@@ -3,22 +3,20 @@ and a clear refusal where the kernel does not allow it. All on the real kernel."
 
 from __future__ import annotations
 
-import ctypes
 import os
 import resource
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 from server_peers import free_port
+from unprivileged import run_unprivileged
 
 from plansidecar.service.server import realtime
 from plansidecar.service.server.config import ConfigError, ServerConfig
 
-SCHED_OTHER, SCHED_RR = 0, 2
-PR_CAPBSET_DROP, CAP_SYS_NICE = 24, 23
+SCHED_OTHER, SCHED_RR = os.SCHED_OTHER, os.SCHED_RR  # as /proc/<pid>/stat's policy field reads them
 
 needs_realtime = pytest.mark.skipif(not realtime.permitted(1), reason="SCHED_RR not permitted here")
 
@@ -33,24 +31,6 @@ def _threads(pid: int) -> dict[str, list[int]]:
     for task in Path(f"/proc/{pid}/task").iterdir():
         threads.setdefault((task / "comm").read_text().strip(), []).append(_policy(task))
     return threads
-
-
-def _unprivileged(rtprio: int) -> None:
-    """preexec_fn: a process without CAP_SYS_NICE (dropped from root's bounding set, so the
-    exec'd program lacks it) and with RLIMIT_RTPRIO ``rtprio``."""
-    if os.geteuid() == 0:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(PR_CAPBSET_DROP, CAP_SYS_NICE, 0, 0, 0) != 0:
-            raise OSError(ctypes.get_errno(), "PR_CAPBSET_DROP")
-    resource.setrlimit(resource.RLIMIT_RTPRIO, (rtprio, rtprio))
-
-
-def _run_unprivileged(command: list[str], rtprio: int, **kwargs: Any) -> subprocess.CompletedProcess[str]:
-    try:
-        return subprocess.run(command, preexec_fn=lambda: _unprivileged(rtprio), capture_output=True, text=True,
-                              **kwargs)
-    except subprocess.SubprocessError as exc:  # the preexec_fn failed: root without CAP_SETPCAP, say
-        pytest.skip(f"cannot start a process without CAP_SYS_NICE here ({exc})")
 
 
 @needs_realtime
@@ -78,7 +58,7 @@ def test_refused_with_a_clear_message_where_not_permitted() -> None:
     command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot", "panda", "--port", str(free_port()),
                "--realtime-priority", "1"]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PLANSIDECAR_")}
-    done = _run_unprivileged(command, 0, timeout=120, env=env)
+    done = run_unprivileged(command, 0, timeout=120, env=env)
     assert done.returncode == 1
     assert "--realtime-priority 1: SCHED_RR priority 1 refused: needs CAP_SYS_NICE or an RLIMIT_RTPRIO" in done.stderr
     assert "Traceback" not in done.stderr
@@ -93,7 +73,7 @@ def test_an_rtprio_limit_is_enough_without_the_capability() -> None:
             pytest.skip("RLIMIT_RTPRIO's hard limit is 0 here and cannot be raised (no CAP_SYS_RESOURCE)")
     probe = ("from plansidecar.service.server import realtime; "
              "print(realtime.permitted(1), realtime.permitted(2))")
-    done = _run_unprivileged([sys.executable, "-c", probe], 1, timeout=60)
+    done = run_unprivileged([sys.executable, "-c", probe], 1, timeout=60)
     if done.stdout.split() == ["False", "False"]:
         pytest.skip("the kernel or a cgroup here refuses SCHED_RR even within RLIMIT_RTPRIO")
     assert done.stdout.split() == ["True", "False"], done.stderr
