@@ -11,10 +11,8 @@ import asyncio
 import logging
 import signal
 import sys
-from typing import Any
 
 import zmq
-import zmq.asyncio
 
 from plansidecar.protocol import ErrorCode, encode, error_reply, split_frames
 
@@ -30,6 +28,8 @@ logger = logging.getLogger("plansidecar.server")
 
 SEND_LINGER_MS = 1000
 """How long closing the socket may wait to flush replies already queued."""
+RECEIVE_BATCH = 64
+"""Messages taken per wake-up before the loop runs its other callbacks (worker answers, timers)."""
 
 
 class Server:
@@ -40,11 +40,14 @@ class Server:
         self.force_exit = False
         self._exit = asyncio.Event()
         self._force = asyncio.Event()
-        self._context: zmq.asyncio.Context | None = None
-        self._socket: zmq.asyncio.Socket | None = None
+        self._context: zmq.Context[zmq.Socket[bytes]] | None = None
+        self._socket: zmq.Socket[bytes] | None = None
         self._pool: WorkerPool | None = None
         self._dispatcher: Dispatcher | None = None
-        self._receiver: asyncio.Task[None] | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._reading = False
+        self._drain_scheduled = False
+        self._draining = False
 
     async def serve(self) -> int:
         """Run until SIGTERM/SIGINT; 0 after a clean drain, 1 if startup failed or exit was forced."""
@@ -72,7 +75,7 @@ class Server:
         handlers = Handlers(config, self._pool, info, self.state)
         gate = TokenGate(config.api_token, config.bad_token_limit, config.bad_token_window_s)
         self._dispatcher = Dispatcher(handlers, gate, self.state, self._send, config.max_message_bytes)
-        self._receiver = asyncio.get_running_loop().create_task(self._receive())
+        self._start_receiving()
         curve = config.curve_public_key
         print(f"plansidecar: serving {info.name} on {config.endpoint} with {config.worker_count} workers"
               f"{' (api token required)' if gate.enabled else ''}"
@@ -132,7 +135,7 @@ class Server:
 
     def _bind(self) -> None:
         config = self.config
-        self._context = zmq.asyncio.Context()
+        self._context = zmq.Context()
         sock = self._context.socket(zmq.ROUTER)
         sock.setsockopt(zmq.ROUTER_MANDATORY, 0)  # a reply to a vanished peer is dropped, not an error
         sock.setsockopt(zmq.MAXMSGSIZE, config.max_message_bytes)
@@ -152,48 +155,80 @@ class Server:
             raise ConfigError(f"cannot bind {config.endpoint}: {exc}") from exc
         self._socket = sock
 
+    # A plain socket driven by the loop's reader on its ZMQ_FD, not zmq.asyncio: the futures
+    # and event bookkeeping of zmq.asyncio were a third of the event loop's CPU per plan under
+    # load (py-spy, bench/RESULTS.md session 8). ZMQ_FD is edge-triggered: it signals when the
+    # socket's events change, so every wake-up reads until EAGAIN, and every send (which may
+    # take in the commands that announce new messages) checks for messages left unread.
+
+    def _start_receiving(self) -> None:
+        assert self._socket is not None
+        self._loop = asyncio.get_running_loop()
+        self._loop.add_reader(self._socket.FD, self._drain)
+        self._reading = True
+        self._schedule_drain()  # messages that arrived before the reader was added
+
+    def _stop_receiving(self) -> None:
+        if self._reading and self._loop is not None and self._socket is not None:
+            self._loop.remove_reader(self._socket.FD)
+        self._reading = False
+
+    def _schedule_drain(self) -> None:
+        if not self._drain_scheduled and self._loop is not None:
+            self._drain_scheduled = True
+            self._loop.call_soon(self._drain)
+
     def _send(self, frames: list[bytes]) -> None:
-        if self._socket is None or self._socket.closed:
+        sock = self._socket
+        if sock is None or sock.closed:
             return
         try:
-            future = self._socket.send_multipart(frames)
+            # ROUTER never blocks a send: without ROUTER_MANDATORY a full or vanished peer's
+            # reply is dropped by ZMQ.
+            sock.send_multipart(frames, zmq.NOBLOCK)
         except zmq.ZMQError as exc:
             logger.warning("reply not sent: %s", exc)
-            return
-        future.add_done_callback(_log_send_failure)
+        if self._reading and not self._draining and sock.getsockopt(zmq.EVENTS) & zmq.POLLIN:
+            self._schedule_drain()
 
-    async def _receive(self) -> None:
-        assert self._socket is not None and self._dispatcher is not None
-        while True:
+    def _drain(self) -> None:
+        """Dispatch what the socket holds (up to RECEIVE_BATCH, then yield to the loop)."""
+        self._drain_scheduled = False
+        self._draining = True  # replies sent from here need no check: this reads until EAGAIN
+        try:
+            self._drain_batch()
+        finally:
+            self._draining = False
+
+    def _drain_batch(self) -> None:
+        sock = self._socket
+        assert self._dispatcher is not None
+        for _ in range(RECEIVE_BATCH):
+            if not self._reading or sock is None or sock.closed:
+                return
             try:
-                frames = await self._socket.recv_multipart(copy=False)
+                frames = sock.recv_multipart(zmq.NOBLOCK, copy=False)
+            except zmq.Again:
+                return
             except zmq.ZMQError as exc:
-                if self._socket.closed:
-                    return
                 logger.warning("receive failed: %s", exc)
-                continue
+                return
             try:
                 self._dispatcher.on_message(frames)
             except Exception:  # noqa: BLE001 - a bug must still leave the peer one reply
                 logger.exception("dispatch failed")
                 envelope = split_frames([f.bytes for f in frames]).envelope
                 self._send(envelope.reply(encode(error_reply(ErrorCode.INTERNAL_ERROR, "server"))))
+        self._schedule_drain()  # more may be waiting: the FD will not signal for them again
 
     async def _close(self) -> None:
-        if self._receiver is not None:
-            self._receiver.cancel()
-            await asyncio.gather(self._receiver, return_exceptions=True)
+        self._stop_receiving()
         if self._dispatcher is not None:
             self._dispatcher.close()
         if self._pool is not None:
             await self._pool.stop(2.0)
         if self._socket is not None:
-            await asyncio.sleep(0)  # let replies queued this tick reach the socket
+            await asyncio.sleep(0)  # callbacks due this tick still send their replies
             self._socket.close(SEND_LINGER_MS)
         if self._context is not None:
             self._context.term()
-
-
-def _log_send_failure(future: asyncio.Future[Any]) -> None:
-    if not future.cancelled() and future.exception() is not None:
-        logger.warning("reply not sent: %s", future.exception())

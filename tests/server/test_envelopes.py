@@ -61,3 +61,24 @@ def test_error_replies_echo_the_request_id(plansidecar_server) -> None:
     with Peer(plansidecar_server.endpoint) as peer:
         reply = peer.call(packed({"endpoint": "teleport", "request_id": 99}))
         assert reply["request_id"] == 99 and reply["error"].startswith("unknown_endpoint")
+
+
+def test_a_burst_larger_than_one_receive_batch_is_answered_whole(plansidecar_server) -> None:
+    # The server reads its socket in batches (server.RECEIVE_BATCH) off an edge-triggered
+    # ZMQ_FD: messages left after a batch, and those that arrive while replies go out, must
+    # still be read although the descriptor never signals for them again.
+    from plansidecar.service.server.server import RECEIVE_BATCH
+
+    per_peer = 2 * RECEIVE_BATCH + 7
+    peers = [Peer(plansidecar_server.endpoint) for _ in range(3)]
+    try:
+        for p, peer in enumerate(peers):
+            for i in range(per_peer):
+                peer.send({"endpoint": "ping" if i % 2 else "reset", "request_id": f"{p}-{i}"})
+        for p, peer in enumerate(peers):
+            replies = [peer.receive(timeout_ms=20_000) for _ in range(per_peer)]
+            assert sorted(r["request_id"] for r in replies) == sorted(f"{p}-{i}" for i in range(per_peer))
+            assert all(r["status"] == "ok" for r in replies)
+    finally:
+        for peer in peers:
+            peer.close()
