@@ -60,6 +60,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--plans-per-level", type=int, default=None,
                         help="plans per concurrency level, the same problems dealt to its clients; a multiple "
                              "of every level (default 480; quick 32)")
+    parser.add_argument("--rounds", type=int, default=None,
+                        help="times each concurrency level runs, the levels in turn each round, pooled "
+                             "(default 3; quick 1)")
     parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
     parser.add_argument("--check-step-rad", type=float, default=0.01,
                         help="largest joint step between states the checker tests (default 0.01 rad)")
@@ -98,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     # the 1 s budget moved a level's throughput by a third (1-client levels read 42-61 plans/s).
     plans_per_level = args.plans_per_level or (32 if args.quick else 480)
     memory_plans = args.memory_plans or (200 if args.quick else 2000)
+    rounds = args.rounds or (1 if args.quick else 3)
     levels = [int(n) for n in args.levels.split(",")]
     suites = {"mbm", "concurrency", "memory", "cartesian"} if args.suite == "all" else {args.suite}
     if args.quick:
@@ -188,10 +192,11 @@ def main(argv: list[str] | None = None) -> int:
             results["load_server_command"] = " ".join(server.command)
             workers = _workers_of(server.ping_reply) or args.workers
             if "concurrency" in suites:
-                log(f"concurrency levels {levels}, {plans_per_level} plans per level, {workers} workers")
+                log(f"concurrency levels {levels}, {plans_per_level} plans per level, {rounds} rounds, {workers} workers")
                 rows = concurrency.run(server.endpoint, problems, levels, plans_per_level, args.planning_time_s,
-                                       log=log, prober_realtime=args.prober_realtime)
-                results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "levels": rows,
+                                       log=log, prober_realtime=args.prober_realtime, rounds=rounds)
+                results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "rounds": rounds,
+                                          "levels": rows,
                                           "prober_realtime": args.prober_realtime}
             if "memory" in suites:
                 results["memory"] = memory.run(server, problems, memory_plans,

@@ -87,9 +87,9 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any, realtime: b
     results.put(asyncio.run(main()))
 
 
-def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_per_client: int,
-              planning_time_s: float = PLANNING_TIME_S, prober_realtime: bool = False) -> dict[str, Any]:
-    """One load level: ``clients`` processes x ``plans_per_client`` plans, with the prober running."""
+def _measure_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_per_client: int,
+                   planning_time_s: float, prober_realtime: bool) -> dict[str, Any]:
+    """The raw samples of one level's run: every call, the wall time, the prober's samples."""
     ctx = mp.get_context("spawn")
     ready, go, stop, results = ctx.Semaphore(0), ctx.Event(), ctx.Event(), ctx.Queue()
     # Every level plans the same problems (the first plans_total of a fixed spread over the set),
@@ -120,36 +120,57 @@ def run_level(endpoint: str, clients: int, problems: Sequence[Problem], plans_pe
             if p.is_alive():
                 p.kill()  # only our own client and prober processes, by handle
                 p.join(timeout=5)
-    calls = [c for o in outcomes for c in o["calls"]]
-    wall_s = max(o["end"] for o in outcomes) - min(o["start"] for o in outcomes)
-    latencies = [c[0] for c in calls]
+    return {"calls": [c for o in outcomes for c in o["calls"]],
+            "wall_s": max(o["end"] for o in outcomes) - min(o["start"] for o in outcomes),
+            "ping_ms": probe["latencies_ms"], "ping_errors": probe["errors"], "oversleep_ms": probe["oversleep_ms"]}
+
+
+def summarize(clients: int, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One level's row from its runs (rounds), pooled: plans over summed wall time, every latency
+    and ping sample together, as one run as long as all of them would give."""
+    calls = [c for r in runs for c in r["calls"]]
+    wall_s = sum(r["wall_s"] for r in runs)
     statuses: dict[str, int] = {}
     for c in calls:
         statuses[c[2]] = statuses.get(c[2], 0) + 1
     return {
         "clients": clients,
+        "rounds": len(runs),
         "plans": len(calls),
         "successes": sum(1 for c in calls if c[1]),
         "statuses": statuses,
         "wall_s": wall_s,
         "throughput_plans_per_s": len(calls) / wall_s if wall_s > 0 else None,
-        "latency_ms": summary(latencies),
-        "ping_ms": summary(probe["latencies_ms"]),
-        "ping_errors": probe["errors"],
-        "prober_oversleep_ms": summary(probe["oversleep_ms"]),
+        "round_throughputs": [len(r["calls"]) / r["wall_s"] if r["wall_s"] > 0 else None for r in runs],
+        "latency_ms": summary([c[0] for c in calls]),
+        "ping_ms": summary([x for r in runs for x in r["ping_ms"]]),
+        "ping_errors": sum(r["ping_errors"] for r in runs),
+        "prober_oversleep_ms": summary([x for r in runs for x in r["oversleep_ms"]]),
     }
 
 
 def run(endpoint: str, problems: Sequence[Problem], levels: Sequence[int], plans_per_level: int,
         planning_time_s: float = PLANNING_TIME_S, log: Any = None,
-        prober_realtime: bool = False) -> list[dict[str, Any]]:
-    rows = []
+        prober_realtime: bool = False, rounds: int = 1) -> list[dict[str, Any]]:
+    """Every level ``rounds`` times, the levels in turn within each round.
+
+    Interleaving rounds is for this kind of machine: a shared VM's speed drifts by tens of
+    per cent over tens of seconds (one server, levels 1 and 8 alternating, 480 plans each:
+    1 client read 55-83 plans/s; bench/RESULTS.md, session 8), and a single pass gives each
+    level whatever phase it happened to meet.
+    """
     for clients in levels:
         if plans_per_level % clients:
             raise ValueError(f"plans per level ({plans_per_level}) must divide evenly among {clients} clients")
-        row = run_level(endpoint, clients, problems, plans_per_level // clients, planning_time_s, prober_realtime)
-        rows.append(row)
-        if log is not None:
-            log(f"concurrency {clients:>2} clients: {row['throughput_plans_per_s']:.2f} plans/s, "
-                f"latency median {row['latency_ms']['median']:.1f} ms, ping p99 {row['ping_ms']['p99']:.2f} ms")
-    return rows
+    runs: dict[int, list[dict[str, Any]]] = {n: [] for n in levels}
+    for round_index in range(rounds):
+        for clients in levels:
+            run_ = _measure_level(endpoint, clients, problems, plans_per_level // clients, planning_time_s,
+                                  prober_realtime)
+            runs[clients].append(run_)
+            if log is not None:
+                one = summarize(clients, [run_])
+                log(f"concurrency {clients:>2} clients{f' (round {round_index + 1}/{rounds})' if rounds > 1 else ''}: "
+                    f"{one['throughput_plans_per_s']:.2f} plans/s, latency median {one['latency_ms']['median']:.1f} ms, "
+                    f"ping p99 {one['ping_ms']['p99']:.2f} ms")
+    return [summarize(n, runs[n]) for n in levels]

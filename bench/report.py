@@ -81,21 +81,25 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
     c = results.get("concurrency")
     if not c:
         return []
+    rounds = c.get("rounds", 1)
     lines = [f"Concurrency: N client processes, each planning its share of {c['plans_per_level']} plans "
              f"(its own scene), server with {c['workers']} workers"
+             f"{f'; every level run {rounds} times, the levels in turn each round, and pooled (throughput: all its plans over all its wall time; the rounds column gives each run)' if rounds > 1 else ''}"
              f"{', event loop and ZMQ I/O threads under SCHED_RR' if results.get('server_realtime_priority') else ''}"
              f"; a prober process ({'SCHED_RR' if c.get('prober_realtime') else 'default policy'}) pings every 10 ms. "
              "The last column is how late the prober's own 10 ms sleeps wake up: when it is as large as "
              "the ping p99, the delay is CPU scheduling on the shared cores rather than the server's loop.", "",
-             "| clients | plans | success | throughput plans/s | x 1 client | latency median / p95 / p99 ms "
-             "| ping median / p99 ms | ping errors | prober's own wake-up delay p99 ms |",
-             "|---:|---:|---:|---:|---:|---|---|---:|---:|"]
+             "| clients | plans | success | throughput plans/s | rounds plans/s | x 1 client "
+             "| latency median / p95 / p99 ms | ping median / p99 ms | ping errors "
+             "| prober's own wake-up delay p99 ms |",
+             "|---:|---:|---:|---:|---|---:|---|---|---:|---:|"]
     base = next((r["throughput_plans_per_s"] for r in c["levels"] if r["clients"] == 1), None)
     for r in c["levels"]:
         lat, ping = r["latency_ms"], r["ping_ms"]
         scale = r["throughput_plans_per_s"] / base if base else None
+        per_round = " / ".join(_f(t, 1) for t in r.get("round_throughputs", [r["throughput_plans_per_s"]]))
         lines.append(f"| {r['clients']} | {r['plans']} | {r['successes']} | {_f(r['throughput_plans_per_s'], 2)} "
-                     f"| {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
+                     f"| {per_round} | {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
                      f"| {_f(ping['median'], 2)} / {_f(ping['p99'], 2)} | {r['ping_errors']} "
                      f"| {_f(r.get('prober_oversleep_ms', {}).get('p99'), 2)} |")
     return lines + [""]
