@@ -2,7 +2,8 @@
 process pinging every ~10 ms: throughput, plan latency, and ping latency under that load.
 
 Clients and the prober read CLOCK_MONOTONIC, which is shared by all processes on Linux, so
-their start and end times can be compared.
+their start and end times can be compared: a level's pings are those the prober sent between
+the first client's start and the last client's end (:func:`during_load`).
 
 A client that has planned its stream stays alive, idle, until the level ends: an exiting
 interpreter burns CPU on the same two cores, and the clients that finished first used to exit
@@ -64,24 +65,25 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any, realtime: b
         from plansidecar.client import AsyncPlannerClient
         from plansidecar.client.errors import PlanSidecarError
 
-        latencies: list[float] = []
-        oversleep: list[float] = []
+        latencies: list[tuple[float, float]] = []
+        """(CLOCK_MONOTONIC when the ping was sent, its latency in ms)"""
+        oversleep: list[tuple[float, float]] = []
         errors = 0
         async with AsyncPlannerClient(endpoint) as client:
             await client.ping()
             ready.release()
             while not stop.is_set():
-                t0 = time.perf_counter()
+                sent_at, t0 = time.monotonic(), time.perf_counter()
                 try:
                     await client.ping(timeout_ms=5000)
-                    latencies.append((time.perf_counter() - t0) * 1000)
+                    latencies.append((sent_at, (time.perf_counter() - t0) * 1000))
                 except PlanSidecarError:
                     errors += 1
                 pause_s = max(0.0, PING_INTERVAL_S - (time.perf_counter() - t0))
-                t1 = time.perf_counter()
+                slept_at, t1 = time.monotonic(), time.perf_counter()
                 await asyncio.sleep(pause_s)
                 # How late the prober itself wakes up: CPU starvation of the prober, not the server.
-                oversleep.append((time.perf_counter() - t1 - pause_s) * 1000)
+                oversleep.append((slept_at, (time.perf_counter() - t1 - pause_s) * 1000))
         return {"prober": True, "latencies_ms": latencies, "oversleep_ms": oversleep, "errors": errors}
 
     results.put(asyncio.run(main()))
@@ -108,7 +110,6 @@ def _measure_level(endpoint: str, clients: int, problems: Sequence[Problem], pla
         for _ in range(clients + 1):
             if not ready.acquire(timeout=120):
                 raise TimeoutError("a client process did not connect within 120 s")
-        time.sleep(0.2)  # a few idle pings first: the prober's baseline is part of its sample
         go.set()
         outcomes = [results.get(timeout=600) for _ in range(clients)]
         stop.set()
@@ -120,9 +121,23 @@ def _measure_level(endpoint: str, clients: int, problems: Sequence[Problem], pla
             if p.is_alive():
                 p.kill()  # only our own client and prober processes, by handle
                 p.join(timeout=5)
-    return {"calls": [c for o in outcomes for c in o["calls"]],
-            "wall_s": max(o["end"] for o in outcomes) - min(o["start"] for o in outcomes),
-            "ping_ms": probe["latencies_ms"], "ping_errors": probe["errors"], "oversleep_ms": probe["oversleep_ms"]}
+    begin, end = min(o["start"] for o in outcomes), max(o["end"] for o in outcomes)
+    pings = during_load(probe["latencies_ms"], begin, end)
+    return {"calls": [c for o in outcomes for c in o["calls"]], "wall_s": end - begin,
+            "ping_ms": pings, "ping_errors": probe["errors"],
+            "pings_outside_load": len(probe["latencies_ms"]) - len(pings),
+            "oversleep_ms": during_load(probe["oversleep_ms"], begin, end)}
+
+
+def during_load(samples: Sequence[tuple[float, float]], begin: float, end: float) -> list[float]:
+    """The values of ``(monotonic time, value)`` samples taken while the clients planned.
+
+    The prober is up before the other clients have started and stays until the level is over.
+    Pings sent while 16 client interpreters import and connect (seconds of both cores, workers
+    idle) read p99 9-11 ms and set the level's whole p99 (8.4 against 2.5 ms for the pings sent
+    under load; bench/RESULTS.md, session 8): they measure process start-up, not the server.
+    """
+    return [value for at, value in samples if begin <= at <= end]
 
 
 def summarize(clients: int, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -145,6 +160,7 @@ def summarize(clients: int, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "latency_ms": summary([c[0] for c in calls]),
         "ping_ms": summary([x for r in runs for x in r["ping_ms"]]),
         "ping_errors": sum(r["ping_errors"] for r in runs),
+        "pings_outside_load": sum(r.get("pings_outside_load", 0) for r in runs),
         "prober_oversleep_ms": summary([x for r in runs for x in r["oversleep_ms"]]),
     }
 

@@ -37,3 +37,8 @@ def test_the_table_shows_every_round_of_a_level() -> None:
     text = "\n".join(concurrency_table({"concurrency": {"plans_per_level": 8, "workers": 2, "rounds": 2,
                                                         "levels": rows}}))
     assert "run 2 times" in text and "| 40.0 / 80.0 |" in text
+
+
+def test_only_pings_sent_while_the_clients_plan_are_counted() -> None:
+    samples = [(0.5, 11.0), (1.0, 1.0), (1.5, 2.0), (2.0, 3.0), (2.5, 9.0)]
+    assert concurrency.during_load(samples, 1.0, 2.0) == [1.0, 2.0, 3.0]
