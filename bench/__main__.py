@@ -20,7 +20,7 @@ from typing import Any
 from . import concurrency, inprocess, machine, mbm, memory, report
 from .judge import Judge
 from .peers import mplib_run
-from .problems import select
+from .problems import Problem, select
 from .server import (
     ROBOT_CONFIG,
     ServerOptions,
@@ -61,7 +61,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="plans per concurrency level, the same problems dealt to its clients; a multiple "
                              "of every level (default 480; quick 32)")
     parser.add_argument("--rounds", type=int, default=None,
-                        help="times each concurrency level runs, the levels in turn each round, pooled "
+                        help="server passes over the MBM problems (spread over the run, between mplib "
+                             "segments) and runs of each concurrency level (the levels in turn), pooled "
                              "(default 3; quick 1)")
     parser.add_argument("--memory-plans", type=int, default=None, help="default 2000; quick 200")
     parser.add_argument("--check-step-rad", type=float, default=0.01,
@@ -89,6 +90,39 @@ def acceleration_limits() -> tuple[list[float], str]:
     index = [info.joint_names.index(n) for n in group.joint_names]
     return ([info.acceleration_limits[i] for i in index],
             f"{ROBOT_CONFIG.relative_to(BENCH_DIR.parent)} (acceleration_limits), as the server loads it")
+
+
+def _run_mplib(problems: list[Problem], accel: list[float], planning_time_s: float, judge: Judge,
+               results: dict[str, Any], between: Any, segments: int) -> list[dict[str, Any]] | None:
+    """mplib's judged records, planned in ``segments`` runs with ``between()`` after each but the
+    last; None (and a note) when its venv cannot be made."""
+    problem = mplib_run.ensure_venv()
+    if problem is not None:
+        results["notes"].append(f"mplib peer skipped: {problem}")
+        log(results["notes"][-1])
+        return None
+    results["machine"]["packages"]["mplib"] = mplib_run.mplib_version()
+    from .progress import Progress
+
+    bar = Progress(len(problems), "mplib plans")
+    raws: dict[str, dict[str, Any]] = {}
+    size = -(-len(problems) // segments)
+    chunks = [problems[i:i + size] for i in range(0, len(problems), size)]
+    for k, chunk in enumerate(chunks):
+        raws.update(mplib_run.run(chunk, accel, planning_time_s, on_record=lambda raw: bar.step(bool(raw["success"]))))
+        if k < len(chunks) - 1:
+            between()
+    bar.close()
+    # judged after mplib is done, like the others: the referee must not share its cores
+    bar = Progress(len(problems), "judging mplib")
+    records: list[dict[str, Any]] = []
+    for p in problems:
+        raw = raws[p.id]
+        records.append(judge.record(p, "mplib", raw["success"], raw["status"], 1000 * raw["planning_time_s"],
+                                    raw["times"], raw["positions"], raw["joint_names"], keep_failed_trajectory=False))
+        bar.step(bool(records[-1]["safe"]))
+    bar.close()
+    return records
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,45 +173,46 @@ def main(argv: list[str] | None = None) -> int:
         warmup = problems[:4]
         server_options = ServerOptions(workers=args.workers, realtime_priority=rt,
                                        log_path=workdir / "server-mbm.log")
-        log(f"{len(problems)} problems; server log {server_options.log_path}")
+        log(f"{len(problems)} problems, {rounds} server passes; server log {server_options.log_path}")
+        passes: list[list[dict[str, Any]]] = []
         with ServerProcess(server_options) as server:
             results["server_command"] = " ".join(server.command)
             results["server_ping"] = server.ping_reply
-            records, warm = mbm.run_server(server.endpoint, problems, judge, args.planning_time_s, warmup)
+
+            def server_pass() -> None:
+                """Every problem through the server once more, judged (the first pass warms up first)."""
+                records, warm = mbm.run_server(server.endpoint, problems, judge, args.planning_time_s,
+                                               () if passes else warmup)
+                for record in records:
+                    record["pass"] = len(passes) + 1
+                if not passes:
+                    results["warmup_ms"]["plansidecar"] = warm
+                passes.append(records)
+
+            # The server's passes are spread over the run, the last ones between and after the
+            # mplib segments: 300 plans take ~3 s, and one 3 s window of this VM's drifting
+            # speed set the server's median against mplib's, measured over minutes.
+            server_pass()
             idle_problems = problems[::mbm.IDLE_EVERY]
             idle_ms = mbm.idle_latency_ms(server.endpoint, idle_problems, args.planning_time_s)
-        results["records"]["plansidecar"], results["warmup_ms"]["plansidecar"] = records, warm
-        results["idle"] = {"gap_s": mbm.IDLE_GAP_S, "every": mbm.IDLE_EVERY, "problems": len(idle_problems),
-                           "latency_ms": {"median": percentile(idle_ms, 50), "p95": percentile(idle_ms, 95)},
-                           "back_to_back_ms": {"median": percentile(
-                               [r["latency_ms"] for r in records[::mbm.IDLE_EVERY]], 50)}}
-        if not args.no_inprocess:
-            records, warm = inprocess.run(problems, judge, args.planning_time_s, warmup)
-            results["records"]["core-in-process"], results["warmup_ms"]["core-in-process"] = records, warm
-        if run_mplib:
-            problem = mplib_run.ensure_venv()
-            if problem is not None:
-                results["notes"].append(f"mplib peer skipped: {problem}")
-                log(results["notes"][-1])
-            else:
-                results["machine"]["packages"]["mplib"] = mplib_run.mplib_version()
-                from .progress import Progress
-
-                bar = Progress(len(problems), "mplib plans")
-                # judged after mplib is done, like the others: the referee must not share its cores
-                raws = mplib_run.run(problems, accel, args.planning_time_s,
-                                     on_record=lambda raw: bar.step(bool(raw["success"])))
-                bar.close()
-                bar = Progress(len(problems), "judging mplib")
-                mplib_records: list[dict[str, Any]] = []
-                for p in problems:
-                    raw = raws[p.id]
-                    mplib_records.append(judge.record(p, "mplib", raw["success"], raw["status"],
-                                                      1000 * raw["planning_time_s"], raw["times"], raw["positions"],
-                                                      raw["joint_names"], keep_failed_trajectory=False))
-                    bar.step(bool(mplib_records[-1]["safe"]))
-                bar.close()
-                results["records"]["mplib"] = mplib_records
+            results["idle"] = {"gap_s": mbm.IDLE_GAP_S, "every": mbm.IDLE_EVERY, "problems": len(idle_problems),
+                               "latency_ms": {"median": percentile(idle_ms, 50), "p95": percentile(idle_ms, 95)},
+                               "back_to_back_ms": {"median": percentile(
+                                   [r["latency_ms"] for r in passes[0][::mbm.IDLE_EVERY]], 50)}}
+            if not args.no_inprocess:
+                records, warm = inprocess.run(problems, judge, args.planning_time_s, warmup)
+                results["records"]["core-in-process"], results["warmup_ms"]["core-in-process"] = records, warm
+            if run_mplib:
+                mplib_records = _run_mplib(problems, accel, args.planning_time_s, judge, results,
+                                           between=server_pass, segments=max(1, rounds - 1))
+                if mplib_records is not None:
+                    results["records"]["mplib"] = mplib_records
+            while len(passes) < rounds:
+                server_pass()
+        results["records"]["plansidecar"] = [r for p in passes for r in p]
+        results["server_passes"] = len(passes)
+        # the in-process core and mplib were recorded first; keep the server first in the tables
+        results["records"] = {"plansidecar": results["records"].pop("plansidecar"), **results["records"]}
         for planner, records in results["records"].items():
             results["summary"][planner] = planner_summary(records)
         if "mplib" in results["summary"]:

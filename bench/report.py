@@ -20,7 +20,11 @@ def _f(value: Any, digits: int = 1) -> str:
 
 
 def mbm_table(results: dict[str, Any]) -> list[str]:
-    lines = ["| planner | scenario | problems | success % | collision-free success % | unsafe (collision / limits / endpoints) "
+    passes = results.get("server_passes", 1)
+    lines = [f"plansidecar planned every problem {passes} times, in passes spread over the run (the "
+             "first before the in-process core, the others between and after the mplib segments); "
+             "its rows pool every pass, and each pass's trajectories are judged.", ""] if passes > 1 else []
+    lines += ["| planner | scenario | plans | success % | collision-free success % | unsafe (collision / limits / endpoints) "
              "| latency median / p95 ms | motion s (median) | path rad (median) |",
              "|---|---|---:|---:|---:|---|---:|---:|---:|"]
     for planner, by_scenario in results.get("summary", {}).items():

@@ -1,5 +1,5 @@
-"""`python -m bench` end to end on one problem per scenario: a real server, the real client,
-every returned trajectory judged, results written."""
+"""`python -m bench` end to end on one problem per scenario, in two server passes: a real
+server, the real client, every returned trajectory judged, results written."""
 
 from __future__ import annotations
 
@@ -15,12 +15,15 @@ def test_bench_plans_three_problems_through_the_server_and_judges_each(tmp_path:
     out = tmp_path / "results.json"
     done = subprocess.run(
         [sys.executable, "-m", "bench", "--suite", "mbm", "--problems", "1", "--no-mplib", "--no-inprocess",
-         "--no-md", "--out", str(out)],
+         "--rounds", "2", "--no-md", "--out", str(out)],
         cwd=REPO, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-2000:]
     results = json.loads(out.read_text())
     records = results["records"]["plansidecar"]
-    assert sorted(r["scenario"] for r in records) == ["bookshelf_small", "box", "table_pick"]
+    # every problem once per server pass, each pass's trajectories judged
+    assert results["server_passes"] == 2
+    assert sorted((r["pass"], r["scenario"]) for r in records) == [
+        (k, s) for k in (1, 2) for s in ("bookshelf_small", "box", "table_pick")]
     for record in records:
         assert record["latency_ms"] > 0
         assert record["status"]  # a plan outcome or the client's error, recorded either way
