@@ -13,6 +13,7 @@ import shlex
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -93,7 +94,7 @@ def acceleration_limits() -> tuple[list[float], str]:
 
 
 def _run_mplib(problems: list[Problem], accel: list[float], planning_time_s: float, judge: Judge,
-               results: dict[str, Any], between: Any, segments: int) -> list[dict[str, Any]] | None:
+               results: dict[str, Any], between: Callable[[], None], segments: int) -> list[dict[str, Any]] | None:
     """mplib's judged records, planned in ``segments`` runs with ``between()`` after each but the
     last; None (and a note) when its venv cannot be made."""
     problem = mplib_run.ensure_venv()

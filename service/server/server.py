@@ -156,8 +156,8 @@ class Server:
         self._socket = sock
 
     # A plain socket driven by the loop's reader on its ZMQ_FD, not zmq.asyncio: the futures
-    # and event bookkeeping of zmq.asyncio were a third of the event loop's CPU per plan under
-    # load (py-spy, bench/RESULTS.md session 8). ZMQ_FD is edge-triggered: it signals when the
+    # and event bookkeeping of zmq.asyncio were a third of the event loop's busy samples under
+    # load (py-spy; ~10 % of its CPU per plan, bench/RESULTS.md session 8). ZMQ_FD is edge-triggered: it signals when the
     # socket's events change, so every wake-up reads until EAGAIN, and every send (which may
     # take in the commands that announce new messages) checks for messages left unread.
 
