@@ -46,7 +46,7 @@ def _client_main(endpoint: str, index: int, problems: list[Problem], planning_ti
             for problem in problems:
                 # A scene per client, as separate agents would have.
                 call = await plan_problem(client, problem, planning_time_s, scene=f"bench-client-{index}")
-                calls.append((call.latency_ms, call.success, call.status.split(":", 1)[0]))
+                calls.append((call.latency_ms, call.success, call.status.split(":", 1)[0], problem.id))
             return {"index": index, "start": start, "end": time.monotonic(), "calls": calls}
 
     results.put(asyncio.run(main()))
@@ -153,6 +153,8 @@ def summarize(clients: int, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "rounds": len(runs),
         "plans": len(calls),
         "successes": sum(1 for c in calls if c[1]),
+        # (problem id, status) of each failed plan, to replay with ``python -m bench.replay``
+        "failures": [[c[3], c[2]] for c in calls if not c[1]],
         "statuses": statuses,
         "wall_s": wall_s,
         "throughput_plans_per_s": len(calls) / wall_s if wall_s > 0 else None,

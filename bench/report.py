@@ -107,6 +107,9 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
                      f"| {per_round} | {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
                      f"| {_f(ping['median'], 2)} / {_f(ping['p99'], 2)} | {r['ping_errors']} "
                      f"| {_f(r.get('prober_oversleep_ms', {}).get('p99'), 2)} |")
+    failed = [f"{r['clients']} clients: `{pid}` {status}" for r in c["levels"] for pid, status in r.get("failures", [])]
+    if failed:
+        lines += ["", "Failed plans under load (replay with `python -m bench.replay ID`): " + "; ".join(failed) + "."]
     return lines + [""]
 
 

@@ -11,7 +11,7 @@ from bench.report import concurrency_table
 
 
 def _run(plans: int, wall_s: float, pings: list[float], failed: int = 0) -> dict[str, Any]:
-    calls = [(10.0 + i, i >= failed, "success" if i >= failed else "timed_out") for i in range(plans)]
+    calls = [(10.0 + i, i >= failed, "success" if i >= failed else "timed_out", f"box/{i:04d}") for i in range(plans)]
     return {"calls": calls, "wall_s": wall_s, "ping_ms": pings, "ping_errors": 1, "oversleep_ms": [0.5] * len(pings)}
 
 
@@ -20,6 +20,7 @@ def test_rounds_pool_their_plans_wall_time_and_pings() -> None:
     row = concurrency.summarize(8, [slow, fast])
     assert row["rounds"] == 2 and row["plans"] == 80 and row["successes"] == 78
     assert row["statuses"] == {"success": 78, "timed_out": 2}
+    assert row["failures"] == [["box/0000", "timed_out"], ["box/0001", "timed_out"]]  # which, to replay
     # plans over summed wall time, not the mean of the rounds' rates (40 and 80 -> 60)
     assert row["throughput_plans_per_s"] == pytest.approx(80 / 1.5)
     assert row["round_throughputs"] == [pytest.approx(40.0), pytest.approx(80.0)]
@@ -37,6 +38,10 @@ def test_the_table_shows_every_round_of_a_level() -> None:
     text = "\n".join(concurrency_table({"concurrency": {"plans_per_level": 8, "workers": 2, "rounds": 2,
                                                         "levels": rows}}))
     assert "run 2 times" in text and "| 40.0 / 80.0 |" in text
+    assert "Failed plans" not in text
+    failed = concurrency.summarize(8, [_run(8, 0.2, [1.0], failed=1)])
+    text = "\n".join(concurrency_table({"concurrency": {"plans_per_level": 8, "workers": 2, "levels": [failed]}}))
+    assert "8 clients: `box/0000` timed_out" in text
 
 
 def test_only_pings_sent_while_the_clients_plan_are_counted() -> None:
