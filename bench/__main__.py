@@ -176,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                                        log_path=workdir / "server-mbm.log")
         log(f"{len(problems)} problems, {rounds} server passes; server log {server_options.log_path}")
         passes: list[list[dict[str, Any]]] = []
+        results["records"]["plansidecar"] = []  # filled with every pass at the end; first in the tables
         with ServerProcess(server_options) as server:
             results["server_command"] = " ".join(server.command)
             results["server_ping"] = server.ping_reply
@@ -212,8 +213,6 @@ def main(argv: list[str] | None = None) -> int:
                 server_pass()
         results["records"]["plansidecar"] = [r for p in passes for r in p]
         results["server_passes"] = len(passes)
-        # the in-process core and mplib were recorded first; keep the server first in the tables
-        results["records"] = {"plansidecar": results["records"].pop("plansidecar"), **results["records"]}
         for planner, records in results["records"].items():
             results["summary"][planner] = planner_summary(records)
         if "mplib" in results["summary"]:

@@ -65,8 +65,8 @@ def _prober_main(endpoint: str, ready: Any, stop: Any, results: Any, realtime: b
         from plansidecar.client import AsyncPlannerClient
         from plansidecar.client.errors import PlanSidecarError
 
+        # (CLOCK_MONOTONIC when the ping was sent / the sleep began, milliseconds)
         latencies: list[tuple[float, float]] = []
-        """(CLOCK_MONOTONIC when the ping was sent, its latency in ms)"""
         oversleep: list[tuple[float, float]] = []
         errors = 0
         async with AsyncPlannerClient(endpoint) as client:
@@ -162,7 +162,7 @@ def summarize(clients: int, runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "latency_ms": summary([c[0] for c in calls]),
         "ping_ms": summary([x for r in runs for x in r["ping_ms"]]),
         "ping_errors": sum(r["ping_errors"] for r in runs),
-        "pings_outside_load": sum(r.get("pings_outside_load", 0) for r in runs),
+        "pings_outside_load": sum(r["pings_outside_load"] for r in runs),
         "prober_oversleep_ms": summary([x for r in runs for x in r["oversleep_ms"]]),
     }
 

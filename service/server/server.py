@@ -47,7 +47,6 @@ class Server:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._reading = False
         self._drain_scheduled = False
-        self._draining = False
 
     async def serve(self) -> int:
         """Run until SIGTERM/SIGINT; 0 after a clean drain, 1 if startup failed or exit was forced."""
@@ -157,9 +156,10 @@ class Server:
 
     # A plain socket driven by the loop's reader on its ZMQ_FD, not zmq.asyncio: the futures
     # and event bookkeeping of zmq.asyncio were a third of the event loop's busy samples under
-    # load (py-spy; ~10 % of its CPU per plan, bench/RESULTS.md session 8). ZMQ_FD is edge-triggered: it signals when the
-    # socket's events change, so every wake-up reads until EAGAIN, and every send (which may
-    # take in the commands that announce new messages) checks for messages left unread.
+    # load (py-spy; ~10 % of its CPU per plan, bench/RESULTS.md session 8). ZMQ_FD is
+    # edge-triggered: it signals when the socket's events change, so every wake-up reads until
+    # EAGAIN, and every send (which takes in the commands that announce new messages, leaving
+    # the FD quiet) checks for messages left unread.
 
     def _start_receiving(self) -> None:
         assert self._socket is not None
@@ -188,19 +188,12 @@ class Server:
             sock.send_multipart(frames, zmq.NOBLOCK)
         except zmq.ZMQError as exc:
             logger.warning("reply not sent: %s", exc)
-        if self._reading and not self._draining and sock.getsockopt(zmq.EVENTS) & zmq.POLLIN:
+        if self._reading and sock.getsockopt(zmq.EVENTS) & zmq.POLLIN:
             self._schedule_drain()
 
     def _drain(self) -> None:
         """Dispatch what the socket holds (up to RECEIVE_BATCH, then yield to the loop)."""
         self._drain_scheduled = False
-        self._draining = True  # replies sent from here need no check: this reads until EAGAIN
-        try:
-            self._drain_batch()
-        finally:
-            self._draining = False
-
-    def _drain_batch(self) -> None:
         sock = self._socket
         assert self._dispatcher is not None
         for _ in range(RECEIVE_BATCH):

@@ -12,7 +12,8 @@ from bench.report import concurrency_table
 
 def _run(plans: int, wall_s: float, pings: list[float], failed: int = 0) -> dict[str, Any]:
     calls = [(10.0 + i, i >= failed, "success" if i >= failed else "timed_out", f"box/{i:04d}") for i in range(plans)]
-    return {"calls": calls, "wall_s": wall_s, "ping_ms": pings, "ping_errors": 1, "oversleep_ms": [0.5] * len(pings)}
+    return {"calls": calls, "wall_s": wall_s, "ping_ms": pings, "ping_errors": 1, "pings_outside_load": 3,
+            "oversleep_ms": [0.5] * len(pings)}
 
 
 def test_rounds_pool_their_plans_wall_time_and_pings() -> None:
@@ -25,6 +26,7 @@ def test_rounds_pool_their_plans_wall_time_and_pings() -> None:
     assert row["throughput_plans_per_s"] == pytest.approx(80 / 1.5)
     assert row["round_throughputs"] == [pytest.approx(40.0), pytest.approx(80.0)]
     assert row["ping_ms"]["count"] == 200 and row["ping_ms"]["max"] == 9.0 and row["ping_errors"] == 2
+    assert row["pings_outside_load"] == 6
     assert row["latency_ms"]["count"] == 80
 
 
