@@ -49,11 +49,9 @@ def densify(waypoints: np.ndarray, factor: int) -> np.ndarray:
     """Each segment cut into ``factor`` equal pieces (waypoints stay, points added on the segments)."""
     if factor <= 1:
         return waypoints
-    out = [waypoints[:1]]
-    t = (np.arange(1, factor + 1) / factor)[:, None]
-    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
-        out.append(a + t * (b - a))
-    return np.concatenate(out)
+    a, b = waypoints[:-1, None, :], waypoints[1:, None, :]
+    t = (np.arange(1, factor + 1) / factor)[None, :, None]
+    return np.concatenate([waypoints[:1], (a + t * (b - a)).reshape(-1, waypoints.shape[1])])
 
 
 def toppra_package_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[Trajectory, float]:
@@ -88,39 +86,22 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
 
     The spline of :func:`toppra_package_spline` (not-a-knot, chord-length parameter; compiled
     in :mod:`.spline`), timed by the compiled TOPP-RA of :mod:`.topp` on ``gridpoints``
-    (default :func:`topp_gridpoints`): ~0.3 ms, durations within ~1 % of the package's,
+    (default :func:`topp_gridpoints`): ~0.15 ms, durations within ~1 % of the package's,
     accelerations within ~2 % of the limits."""
-    from .spline import evaluate, fit
-    from .topp import topp
+    from . import topp
 
     if len(waypoints) == 2:
         waypoints = densify(waypoints, 2)
-    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
-    if np.any(seg <= 1e-12):
-        raise TimingError("the path repeats a waypoint")
-    ss = np.concatenate([[0.0], np.cumsum(seg)])
-    ss /= ss[-1]
-    coefficients = fit(ss, np.ascontiguousarray(waypoints, dtype=float))
-    grid = np.linspace(0.0, 1.0, gridpoints or topp_gridpoints(len(waypoints)))
-    x, u, ok = topp(grid, evaluate(ss, coefficients, grid, 1), evaluate(ss, coefficients, grid, 2),
-                    np.asarray(vmax, float), np.asarray(amax, float))
-    if not ok:
-        raise TimingError("TOPP-RA found no feasible timing")
-    speed = np.sqrt(x)
-    both = speed[:-1] + speed[1:]
-    if np.any(both <= 0):
-        raise TimingError("TOPP-RA stops inside the path")
-    t_grid = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(grid) / both)])
+    ss, coefficients, grid, speed, u, t_grid, outcome = topp.timed_spline(
+        np.ascontiguousarray(waypoints, dtype=float), np.asarray(vmax, float), np.asarray(amax, float),
+        gridpoints or topp_gridpoints(len(waypoints)))
+    if outcome != topp.TIMED:
+        raise TimingError(topp.UNTIMED[outcome])
     duration = float(t_grid[-1])
-    if not np.isfinite(duration) or duration <= 0:
-        raise TimingError(f"TOPP-RA returned a duration of {duration}")
 
     def position(t: np.ndarray) -> np.ndarray:
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, duration)
-        i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(u) - 1)
-        tau = t - t_grid[i]
-        s_t = np.clip(grid[i] + speed[i] * tau + 0.5 * u[i] * tau * tau, grid[i], grid[i + 1])
-        return evaluate(ss, coefficients, s_t, 0)
+        return topp.spline_positions(ss, coefficients, grid, speed, u, t_grid,
+                                     np.atleast_1d(np.asarray(t, dtype=float)))
 
     return position, duration
 

@@ -23,13 +23,22 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .spline import evaluate, fit
+
 
 @nb.njit(cache=True)
 def _max_x(cu, cx, d, n, x_cap):
     """Largest x in [0, x_cap] for which some u satisfies cu[k] u + cx[k] x <= d[k], k < n
-    (-1 when even x = 0 is infeasible). Each pair of a lower and an upper bound on u gives one
-    linear bound on x; x = 0 is checked directly."""
+    (-1 when even x = 0 is infeasible).
+
+    Each row with cu < 0 bounds u from below by a line in x, each with cu > 0 from above; x is
+    feasible while the highest lower line is under the lowest upper line. That gap is concave
+    in x and non-negative at 0 (checked first), so from x_cap each step to where the two lines
+    active at x cross moves down onto the largest feasible x, in a few steps (against a pass
+    over every pair of lines: ~3x less work per gridpoint). The gap has at most n - 1 corners,
+    so the walk ends within n steps."""
     lo_u, hi_u = -np.inf, np.inf
+    best = x_cap
     for k in range(n):
         if cu[k] > 0:
             hi_u = min(hi_u, d[k] / cu[k])
@@ -37,26 +46,48 @@ def _max_x(cu, cx, d, n, x_cap):
             lo_u = max(lo_u, d[k] / cu[k])
         elif d[k] < 0:
             return -1.0
+        elif cx[k] > 0:
+            best = min(best, d[k] / cx[k])
     if lo_u > hi_u + 1e-12:
         return -1.0
-    best = x_cap
-    for k in range(n):
-        if cu[k] == 0:
-            if cx[k] > 0:
-                best = min(best, d[k] / cx[k])
-            continue
-        # u bound of k: u <= / >= (d - cx x) / cu = a x + b
-        ak, bk = -cx[k] / cu[k], d[k] / cu[k]
-        if cu[k] > 0:
-            continue
-        for m in range(n):
-            if cu[m] <= 0:
-                continue
-            am, bm = -cx[m] / cu[m], d[m] / cu[m]
-            # lower k <= upper m: (ak - am) x <= bm - bk
-            if ak - am > 0:
-                best = min(best, (bm - bk) / (ak - am))
-    return max(best, 0.0)
+    best = max(best, 0.0)
+    if best == np.inf:
+        # No cap: start from where the steepest lower line crosses the flattest upper one
+        # (no larger x is feasible), or there is no bound at all.
+        a_low, b_low, a_high, b_high = -np.inf, 0.0, np.inf, 0.0
+        for k in range(n):
+            if cu[k] != 0:
+                a, b = -cx[k] / cu[k], d[k] / cu[k]
+                if cu[k] < 0 and a > a_low:
+                    a_low, b_low = a, b
+                elif cu[k] > 0 and a < a_high:
+                    a_high, b_high = a, b
+        if not a_low - a_high > 0:
+            return best
+        best = max((b_high - b_low) / (a_low - a_high), 0.0)
+    for _step in range(n + 1):
+        low, k_low = -np.inf, -1
+        high, k_high = np.inf, -1
+        for k in range(n):
+            if cu[k] < 0:
+                v = -cx[k] / cu[k] * best + d[k] / cu[k]
+                if v > low:
+                    low, k_low = v, k
+            elif cu[k] > 0:
+                v = -cx[k] / cu[k] * best + d[k] / cu[k]
+                if v < high:
+                    high, k_high = v, k
+        if k_low < 0 or k_high < 0 or low <= high:
+            return best
+        ak, bk = -cx[k_low] / cu[k_low], d[k_low] / cu[k_low]
+        am, bm = -cx[k_high] / cu[k_high], d[k_high] / cu[k_high]
+        if ak - am <= 0:
+            return 0.0  # the gap only shrinks towards 0; x = 0 was feasible up to rounding
+        crossing = max((bm - bk) / (ak - am), 0.0)
+        if crossing >= best:
+            return best
+        best = crossing
+    return best
 
 
 @nb.njit(cache=True)
@@ -130,3 +161,69 @@ def topp(grid, qs, qss, vmax, amax):
         u[i] = (xn - x[i]) / (2.0 * ds)
         x[i + 1] = xn
     return x, u, True
+
+
+TIMED = 0
+REPEATED_WAYPOINT = 1
+INFEASIBLE = 2
+STOPS_INSIDE = 3
+BAD_DURATION = 4
+UNTIMED = {REPEATED_WAYPOINT: "the path repeats a waypoint", INFEASIBLE: "TOPP-RA found no feasible timing",
+           STOPS_INSIDE: "TOPP-RA stops inside the path", BAD_DURATION: "TOPP-RA found no finite positive duration"}
+"""Why :func:`timed_spline` found no timing, by its outcome."""
+
+
+@nb.njit(cache=True)
+def timed_spline(waypoints, vmax, amax, npts):
+    """The not-a-knot spline through ``waypoints`` (chord-length parameter s in [0, 1]) timed
+    by :func:`topp` on ``npts`` even gridpoints, in one compiled call (the same steps in numpy
+    cost ~0.13 ms of Python per timing): (ss, coefficients, grid, speed, u, t_grid, outcome),
+    ``outcome`` :data:`TIMED` or why there is no timing."""
+    n, dof = waypoints.shape
+    ss = np.zeros(n)
+    for i in range(1, n):
+        sq = 0.0
+        for j in range(dof):
+            d = waypoints[i, j] - waypoints[i - 1, j]
+            sq += d * d
+        seg = np.sqrt(sq)
+        if seg <= 1e-12:
+            return ss, np.zeros((4, 1, dof)), ss, ss, ss, ss, REPEATED_WAYPOINT
+        ss[i] = ss[i - 1] + seg
+    ss /= ss[n - 1]
+    coefficients = fit(ss, waypoints)
+    grid = np.empty(npts)
+    step = 1.0 / (npts - 1)
+    for i in range(npts):
+        grid[i] = i * step
+    grid[npts - 1] = 1.0
+    x, u, ok = topp(grid, evaluate(ss, coefficients, grid, 1), evaluate(ss, coefficients, grid, 2), vmax, amax)
+    if not ok:
+        return ss, coefficients, grid, x, u, x, INFEASIBLE
+    speed = np.sqrt(x)
+    t_grid = np.zeros(npts)
+    for i in range(npts - 1):
+        both = speed[i] + speed[i + 1]
+        if both <= 0:
+            return ss, coefficients, grid, speed, u, t_grid, STOPS_INSIDE
+        t_grid[i + 1] = t_grid[i] + 2.0 * (grid[i + 1] - grid[i]) / both
+    duration = t_grid[npts - 1]
+    if not np.isfinite(duration) or duration <= 0:
+        return ss, coefficients, grid, speed, u, t_grid, BAD_DURATION
+    return ss, coefficients, grid, speed, u, t_grid, TIMED
+
+
+@nb.njit(cache=True)
+def spline_positions(ss, coefficients, grid, speed, u, t_grid, t):
+    """Positions (m, dof) at times t[m] of a :func:`timed_spline` (clamped to [0, duration]):
+    s(t) from the constant path acceleration of t's grid interval, then the spline at s."""
+    m = t.shape[0]
+    last = u.shape[0] - 1
+    duration = t_grid[t_grid.shape[0] - 1]
+    s_t = np.empty(m)
+    for k in range(m):
+        tk = min(max(t[k], 0.0), duration)
+        i = min(max(np.searchsorted(t_grid, tk, side="right") - 1, 0), last)
+        tau = tk - t_grid[i]
+        s_t[k] = min(max(grid[i] + speed[i] * tau + 0.5 * u[i] * tau * tau, grid[i]), grid[i + 1])
+    return evaluate(ss, coefficients, s_t, 0)

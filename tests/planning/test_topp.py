@@ -73,3 +73,40 @@ def test_corner_timing_without_a_period_has_rows_straddling_corners():
     times, q = sample(position, duration, 0.02, path[0], path[-1], 100_000)
     inner = path[1:-1]
     assert any(np.min(np.max(np.abs(q - w), axis=1)) > 1e-6 for w in inner)
+
+
+def _max_x_by_pairs(cu, cx, d, x_cap):
+    """The largest feasible x by every (lower line, upper line) pair: the definition, slowly."""
+    lo = [(-cx[k] / cu[k], d[k] / cu[k]) for k in range(len(cu)) if cu[k] < 0]
+    hi = [(-cx[k] / cu[k], d[k] / cu[k]) for k in range(len(cu)) if cu[k] > 0]
+    if any(cu[k] == 0 and d[k] < 0 for k in range(len(cu))):
+        return -1.0
+    if lo and hi and max(b for _, b in lo) > min(b for _, b in hi) + 1e-12:
+        return -1.0
+    best = x_cap
+    for k in range(len(cu)):
+        if cu[k] == 0 and cx[k] > 0:
+            best = min(best, d[k] / cx[k])
+    for ak, bk in lo:
+        for am, bm in hi:
+            if ak - am > 0:
+                best = min(best, (bm - bk) / (ak - am))
+    return max(best, 0.0)
+
+
+def test_the_largest_feasible_speed_of_a_step_matches_every_pair_of_bounds():
+    from plansidecar.service.planning.topp import _max_x
+
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        n = int(rng.integers(2, 40))
+        cu = rng.normal(size=n) * (rng.uniform(size=n) > 0.15)  # some rows bound x alone
+        cx = rng.normal(size=n)
+        d = rng.uniform(0.0, 5.0, n) * (1 - 2 * (rng.uniform(size=n) < 0.03))  # rarely infeasible at 0
+        x_cap = float(rng.choice([np.inf, rng.uniform(0.1, 50.0)]))
+        want = _max_x_by_pairs(cu, cx, d, x_cap)
+        got = _max_x(cu, cx, d, n, x_cap)
+        if want < 0:
+            assert got < 0
+        else:
+            assert got == pytest.approx(want, rel=1e-9, abs=1e-12)
