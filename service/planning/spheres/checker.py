@@ -93,7 +93,7 @@ class SphereChecker:
             robot.body_root, robot.node_center, robot.node_radius, robot.node_first_child,
             robot.node_n_children, robot.grid_origin, robot.grid_cell_m, robot.grid_dims,
             robot.grid_offset, robot.grid_cells, robot.body_point, robot.hull_first, robot.hull_count,
-            robot.hull_vertex, robot.face_first, robot.face_count, robot.face_plane,
+            robot.hull_vertex, robot.face_first, robot.face_count, robot.face_plane, robot.body_source,
         )
         pairs = np.asarray(self_pairs, np.int64).reshape(-1, 2)
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= robot.n_bodies):

@@ -94,8 +94,9 @@ def unpack(f, i, u, layout, sf, si, su, slayout):
                      _v2(f, layout, 8), _v1(f, layout, 9), _v1(i, layout, 10), _v1(i, layout, 11),
                      _v2(f, layout, 12), _v1(f, layout, 13), _v2(i, layout, 14), _v1(i, layout, 15),
                      _v1(u, layout, 16), _v2(f, layout, 17), _v1(i, layout, 18), _v1(i, layout, 19),
-                     _v2(f, layout, 20), _v1(i, layout, 21), _v1(i, layout, 22), _v2(f, layout, 23))
-    k = 24
+                     _v2(f, layout, 20), _v1(i, layout, 21), _v1(i, layout, 22), _v2(f, layout, 23),
+                     _v1(i, layout, 24))
+    k = 25
     tb = PackedTables(_v1(i, layout, k), _v2(i, layout, k + 1), _v2(f, layout, k + 2), _v1(f, layout, k + 3),
                       _v2(i, layout, k + 4), _v1(u, layout, k + 5))
     pairs = _v2(i, layout, k + 6)

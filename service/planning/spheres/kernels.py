@@ -78,6 +78,8 @@ class PackedRobot(NamedTuple):
     face_first: np.ndarray
     face_count: np.ndarray
     face_plane: np.ndarray
+    body_source: np.ndarray
+    """int64[B]: :func:`~.kinematics.body_pose_sources` of the bodies."""
 
 
 @nb.njit(inline="always", **_HOT)
@@ -331,7 +333,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
         dof = states[s]
         before = n_hits
         joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
-        body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rot, pos)
+        body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rb.body_source, rot, pos)
         done = False
         for b in range(nbody):
             if done:

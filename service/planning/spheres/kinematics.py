@@ -122,7 +122,15 @@ def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, ou
         t2 = out_pos[p, 2] + out_rot[p, 2, 0] * placement[i, 0, 3] + out_rot[p, 2, 1] * placement[i, 1, 3] + out_rot[p, 2, 2] * placement[i, 2, 3]
         x = dof[dof_index[i]]
         ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
-        if kind[i] == JOINT_REVOLUTE:
+        if kind[i] == JOINT_REVOLUTE and ux == 0.0 and uy == 0.0 and uz == 1.0:
+            # about z (every joint of the arms here): only the first two columns turn
+            c = np.cos(x)
+            s = np.sin(x)
+            out_rot[i, 0, 0], out_rot[i, 0, 1], out_rot[i, 0, 2] = r00 * c + r01 * s, r01 * c - r00 * s, r02
+            out_rot[i, 1, 0], out_rot[i, 1, 1], out_rot[i, 1, 2] = r10 * c + r11 * s, r11 * c - r10 * s, r12
+            out_rot[i, 2, 0], out_rot[i, 2, 1], out_rot[i, 2, 2] = r20 * c + r21 * s, r21 * c - r20 * s, r22
+            out_pos[i, 0], out_pos[i, 1], out_pos[i, 2] = t0, t1, t2
+        elif kind[i] == JOINT_REVOLUTE:
             # Rodrigues: rotation about the unit axis by x radians
             c = np.cos(x)
             s = np.sin(x)
@@ -155,10 +163,50 @@ def joint_world_poses(parent, kind, axis, placement, dof_index, dof, out_rot, ou
             out_pos[i, 2] = t2 + x * (r20 * ux + r21 * uy + r22 * uz)
 
 
+POSE_COMPOSED = -1
+POSE_OF_JOINT = -2
+
+
+def body_pose_sources(body_joint: np.ndarray, body_placement: np.ndarray) -> np.ndarray:
+    """int64[B]: how :func:`body_world_poses` gets each body's pose.
+
+    :data:`POSE_OF_JOINT` when the body sits at its joint's frame (identity placement: most
+    URDF collision elements), the index of an earlier body with the same joint and placement
+    (a link's mesh and its hull share one pose), else :data:`POSE_COMPOSED`. Composing every
+    body's pose was ~70 % of forward kinematics for the MBM Panda's 22 bodies, of which 3 need it.
+    """
+    eye = np.eye(4)
+    out = np.full(len(body_joint), POSE_COMPOSED, np.int64)
+    for k in range(len(body_joint)):
+        if np.array_equal(body_placement[k], eye):
+            out[k] = POSE_OF_JOINT
+            continue
+        for m in range(k):
+            if body_joint[m] == body_joint[k] and np.array_equal(body_placement[m], body_placement[k]):
+                out[k] = m
+                break
+    return out
+
+
 @nb.njit(inline="always", **HOT)
-def body_world_poses(joint_rot, joint_pos, body_joint, body_placement, out_rot, out_pos):
-    """World pose of every collision body (geometry) from its joint's pose and placement."""
+def body_world_poses(joint_rot, joint_pos, body_joint, body_placement, body_source, out_rot, out_pos):
+    """World pose of every collision body (geometry) from its joint's pose and placement
+    (``body_source``: :func:`body_pose_sources`)."""
     for k in range(body_joint.shape[0]):
+        src = body_source[k]
+        if src == POSE_OF_JOINT:
+            j = body_joint[k]
+            for a in range(3):
+                out_pos[k, a] = joint_pos[j, a]
+                for b in range(3):
+                    out_rot[k, a, b] = joint_rot[j, a, b]
+            continue
+        if src >= 0:
+            for a in range(3):
+                out_pos[k, a] = out_pos[src, a]
+                for b in range(3):
+                    out_rot[k, a, b] = out_rot[src, a, b]
+            continue
         j = body_joint[k]
         for a in range(3):
             s = joint_pos[j, a]
@@ -173,7 +221,7 @@ def body_world_poses(joint_rot, joint_pos, body_joint, body_placement, out_rot, 
 
 
 @nb.njit(cache=True)
-def batch_body_poses(parent, kind, axis, placement, dof_index, body_joint, body_placement, dofs):
+def batch_body_poses(parent, kind, axis, placement, dof_index, body_joint, body_placement, body_source, dofs):
     """World poses [n, B, 4, 4] of every body for a batch of dof vectors [n, nv]."""
     n = dofs.shape[0]
     nj = parent.shape[0]
@@ -185,7 +233,7 @@ def batch_body_poses(parent, kind, axis, placement, dof_index, body_joint, body_
     bp = np.empty((nb_, 3))
     for s in range(n):
         joint_world_poses(parent, kind, axis, placement, dof_index, dofs[s], jr, jp)
-        body_world_poses(jr, jp, body_joint, body_placement, br, bp)
+        body_world_poses(jr, jp, body_joint, body_placement, body_source, br, bp)
         for k in range(nb_):
             out[s, k, :3, :3] = br[k]
             out[s, k, :3, 3] = bp[k]

@@ -21,7 +21,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import JointTree, joint_tree
+from .kinematics import JointTree, body_pose_sources, joint_tree
 from .surfaces import Surface, surface_of
 from .tree import BodyTree, TreeParams, build_body_tree
 
@@ -135,6 +135,8 @@ class RobotSpheres:
     face_count: np.ndarray
     face_plane: np.ndarray
     """float64[F, 4]: unit normal and the largest n.v over the body's hull vertices."""
+    body_source: np.ndarray
+    """int64[B]: where forward kinematics takes each body's pose from (:func:`.kinematics.body_pose_sources`)."""
 
     @property
     def n_bodies(self) -> int:
@@ -200,13 +202,15 @@ def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometr
     if hulls is None:
         hulls = [hull_of(o.geometry) for o in objects]
     hull_counts = np.array([len(v) for v, _ in hulls], np.int64)
+    body_joint = np.array([o.parentJoint for o in objects], np.int64)
+    body_placement = np.array([o.placement.homogeneous for o in objects]).reshape(-1, 4, 4)
     face_counts = np.array([len(p) for _, p in hulls], np.int64)
     return RobotSpheres(
         joints=joint_tree(model),
         body_names=tuple(o.name for o in objects),
         geometry_index=np.array(geometry_index, np.int64),
-        body_joint=np.array([o.parentJoint for o in objects], np.int64),
-        body_placement=np.array([o.placement.homogeneous for o in objects]).reshape(-1, 4, 4),
+        body_joint=body_joint,
+        body_placement=body_placement,
         body_root=np.array(roots, np.int64),
         node_center=np.concatenate(centres).reshape(-1, 3),
         node_radius=np.concatenate(radii),
@@ -225,6 +229,7 @@ def pack_bodies(model: pin.Model, objects: Sequence[pin.GeometryObject], geometr
         face_first=np.cumsum(np.concatenate([[0], face_counts]))[:-1].astype(np.int64),
         face_count=face_counts,
         face_plane=np.concatenate([p for _, p in hulls] + [np.zeros((0, 4))]).reshape(-1, 4),
+        body_source=body_pose_sources(body_joint, body_placement),
     )
 
 
