@@ -59,8 +59,9 @@ def test_unreachable_pose_has_no_ik_solution(panda):
 
 def test_a_detour_in_a_too_short_budget_times_out(panda):
     wall = box("wall", (0.12, 0.1, 0.25), (0.33, 0.0, 0.55))
+    # 0.2 ms: less than the scene's setup takes. At 2 ms the core came to find this detour in time.
     data = {"joint_state": [-1.2, *READY[1:]], "target_joints": {"panda_joint1": 1.2},
-            "allowed_planning_time": 0.002}
+            "allowed_planning_time": 0.0002}
     status = _status(panda, data, {"is_diff": False, "collision_objects": [wall]})
     assert code_of(status) == "timed_out"
 
