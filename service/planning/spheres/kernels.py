@@ -327,6 +327,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
     """
     c = stacks_c[0]
     c2 = stacks_c[1]
+    roots = stacks_c[2:]
     cap = hits.shape[0]
     nbody = rb.body_root.shape[0]
     for s in range(states.shape[0]):
@@ -334,15 +335,18 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
         before = n_hits
         joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
         body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rb.body_source, rot, pos)
+        # every root sphere's centre once: each body meets obstacles and several self pairs, and
+        # most self pairs end at their roots (17 of 21 per state on the MBM Panda's gate rows)
+        for b in range(nbody):
+            _world(rot, pos, b, rb.node_center[rb.body_root[b]], roots[b])
         done = False
         for b in range(nbody):
             if done:
                 break
             if active[b] == 0:
                 continue
-            root = rb.body_root[b]
-            _world(rot, pos, b, rb.node_center[root], c)
-            r_root = rb.node_radius[root]
+            c = roots[b]
+            r_root = rb.node_radius[rb.body_root[b]]
             stamp = (stamp0 + s) * nbody + b
             for g in range(ob.group_first.shape[0]):
                 if done:
@@ -382,7 +386,14 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
                 a, b = pairs[p, 0], pairs[p, 1]
                 if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
                     continue
+                dx = roots[a, 0] - roots[b, 0]
+                dy = roots[a, 1] - roots[b, 1]
+                dz = roots[a, 2] - roots[b, 2]
+                rr = rb.node_radius[rb.body_root[a]] + rb.node_radius[rb.body_root[b]]
+                if dx * dx + dy * dy + dz * dz > rr * rr:
+                    continue  # what _trees_meet would find first, without its set-up
                 kind = -1
+                c = stacks_c[0]
                 meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
                 if meet == 2:
                     kind = HIT_SELF
@@ -412,7 +423,7 @@ def scratch_arrays(n_joints: int, n_bodies: int, nv: int) -> list[np.ndarray]:
     bodies shares one set: the kernels hold the GIL (two calls never overlap), and every call
     writes what it reads from them before reading it."""
     return [np.zeros((n_joints, 3, 3)), np.zeros((n_joints, 3)), np.zeros((n_bodies, 3, 3)), np.zeros((n_bodies, 3)),
-            np.zeros((2, _STACK), np.int64), np.zeros((2, 3)),
+            np.zeros((2, _STACK), np.int64), np.zeros((2 + n_bodies, 3)),
             np.zeros((_CHUNK, nv)), np.zeros(_CHUNK, np.int64), np.zeros(_CHUNK, np.uint8),
             np.zeros(_ORDER_MAX, np.int64), np.zeros(2 * _ORDER_MAX + 2, np.int64),
             np.zeros(2 * _ORDER_MAX + 2, np.int64)]
