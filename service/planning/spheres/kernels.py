@@ -335,10 +335,6 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
         before = n_hits
         joint_world_poses(rb.parent, rb.kind, rb.axis, rb.placement, rb.dof_index, dof, jr, jp)
         body_world_poses(jr, jp, rb.body_joint, rb.body_placement, rb.body_source, rot, pos)
-        # every root sphere's centre once: each body meets obstacles and several self pairs, and
-        # most self pairs end at their roots (17 of 21 per state on the MBM Panda's gate rows)
-        for b in range(nbody):
-            _world(rot, pos, b, rb.node_center[rb.body_root[b]], roots[b])
         done = False
         for b in range(nbody):
             if done:
@@ -346,6 +342,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
             if active[b] == 0:
                 continue
             c = roots[b]
+            _world(rot, pos, b, rb.node_center[rb.body_root[b]], c)
             r_root = rb.node_radius[rb.body_root[b]]
             stamp = (stamp0 + s) * nbody + b
             for g in range(ob.group_first.shape[0]):
@@ -382,6 +379,12 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
                             done = True
                             break
         if not done:
+            # every root sphere's centre once (the obstacle loop above left the active bodies'):
+            # a body is in several self pairs, and most pairs end at their roots (17 of 21 per
+            # state on the MBM Panda's gate rows)
+            for b in range(nbody):
+                if active[b] == 0:
+                    _world(rot, pos, b, rb.node_center[rb.body_root[b]], roots[b])
             for p in range(pairs.shape[0]):
                 a, b = pairs[p, 0], pairs[p, 1]
                 if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
