@@ -86,7 +86,7 @@ def toppra_spline(waypoints: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
 
     The spline of :func:`toppra_package_spline` (not-a-knot, chord-length parameter; compiled
     in :mod:`.spline`), timed by the compiled TOPP-RA of :mod:`.topp` on ``gridpoints``
-    (default :func:`topp_gridpoints`): ~0.15 ms, durations within ~1 % of the package's,
+    (default :func:`topp_gridpoints`): ~0.1 ms, durations within ~1 % of the package's,
     accelerations within ~2 % of the limits."""
     from . import topp
 
