@@ -84,6 +84,21 @@ def test_spheres_report_every_mesh_contact_with_random_primitives(mbm_panda: Rob
     assert misses == []
 
 
+def test_spheres_report_every_self_contact_of_bodies_no_obstacle_is_paired_with(mbm_panda: Robot,
+                                                                                 mbm_spheres) -> None:
+    # As the core lays out a scene, its link meshes meet only each other: their root spheres are
+    # placed in the self-pair loop alone, not in the obstacle loop (kernels.check_run).
+    misses, contacts, hits, colliding = misses_and_false_positives(mbm_panda, mbm_spheres, [[]], 3000, 5)
+    report("self pairs only, MBM panda meshes", contacts, hits, colliding, 3000)
+    assert contacts > 50  # random states really fold the arm onto itself
+    assert misses == []
+    # one call over many states answers each as a call of its own (no state sees another's spheres)
+    checker = SphereChecker(mbm_spheres, mbm_panda.self_pairs, [])
+    states = mbm_panda.random_states(3000, 5)
+    alone = [len(checker.state_hits(q)) > 0 for q in states]
+    assert checker.states_maybe_colliding(states).maybe_colliding.tolist() == alone
+
+
 @pytest.mark.parametrize("scenario", ["bookshelf_small", "box", "table_pick"])
 def test_spheres_report_every_mesh_contact_in_the_mbm_scenes(mbm_panda: Robot, mbm_spheres, scenario: str) -> None:
     obstacles, problems = mbm_scene(scenario)

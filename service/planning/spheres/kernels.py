@@ -385,6 +385,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
             for b in range(nbody):
                 if active[b] == 0:
                     _world(rot, pos, b, rb.node_center[rb.body_root[b]], roots[b])
+            c = stacks_c[0]  # a work point again, no longer a root centre
             for p in range(pairs.shape[0]):
                 a, b = pairs[p, 0], pairs[p, 1]
                 if tb.offset[p] >= 0 and _table_proves_apart(tb, p, dof):
@@ -396,7 +397,6 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
                 if dx * dx + dy * dy + dz * dz > rr * rr:
                     continue  # what _trees_meet would find first, without its set-up
                 kind = -1
-                c = stacks_c[0]
                 meet = _trees_meet(rb, a, b, rot, pos, stacks[0], stacks[1], c, c2)
                 if meet == 2:
                     kind = HIT_SELF
@@ -426,7 +426,7 @@ def scratch_arrays(n_joints: int, n_bodies: int, nv: int) -> list[np.ndarray]:
     bodies shares one set: the kernels hold the GIL (two calls never overlap), and every call
     writes what it reads from them before reading it."""
     return [np.zeros((n_joints, 3, 3)), np.zeros((n_joints, 3)), np.zeros((n_bodies, 3, 3)), np.zeros((n_bodies, 3)),
-            np.zeros((2, _STACK), np.int64), np.zeros((2 + n_bodies, 3)),
+            np.zeros((2, _STACK), np.int64), np.zeros((2 + n_bodies, 3)),  # two work points, each root's centre
             np.zeros((_CHUNK, nv)), np.zeros(_CHUNK, np.int64), np.zeros(_CHUNK, np.uint8),
             np.zeros(_ORDER_MAX, np.int64), np.zeros(2 * _ORDER_MAX + 2, np.int64),
             np.zeros(2 * _ORDER_MAX + 2, np.int64)]
