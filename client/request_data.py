@@ -27,7 +27,7 @@ PLAN_OPTIONS: tuple[str, ...] = tuple(
     f.name for f in dataclasses.fields(PlanRequest) if f.name not in (*GOAL_KEYS, "extra")
 ) + tuple(CARTESIAN_KEYS)
 """Planner options forwarded to the server: allowed_planning_time (s), planner_id,
-max_velocity_scaling_factor, max_acceleration_scaling_factor, sample_dt (s), scene, pose_link,
+max_velocity_scaling_factor, max_acceleration_scaling_factor, sample_dt (s), seed, scene, pose_link,
 position_tolerance (m), orientation_tolerance (rad), and the Cartesian-path keys."""
 
 

@@ -38,6 +38,12 @@ class PlanResult:
         return split_status(self.status)[1]
 
     @property
+    def seed(self) -> int | None:
+        """The seed this plan was made with (pass it as ``seed`` to plan it again), when the server said."""
+        seed = self.reply.get("seed")
+        return seed if isinstance(seed, int) and not isinstance(seed, bool) else None
+
+    @property
     def times_s(self) -> list[float]:
         """The time column: seconds from the start of the motion."""
         return [row[0] for row in self.trajectory]

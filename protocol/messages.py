@@ -93,6 +93,9 @@ class PlanRequest:
     max_velocity_scaling_factor: float = 1.0
     max_acceleration_scaling_factor: float = 1.0
     sample_dt: float | None = None  # seconds between rows; None: the server's default
+    seed: int | None = None
+    """This plan's seed; None: the episode's next one (see ``reset``). With a seed, the same
+    request plans the same trajectory whatever other agents planned in between."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Cartesian-path and path-constraint keys, validated by :mod:`.motion` (canonical form, keys sent)."""
 
@@ -138,6 +141,7 @@ def parse_plan(data: Mapping[str, Any]) -> PlanRequest:
         max_velocity_scaling_factor=_scaling(data, "max_velocity_scaling_factor"),
         max_acceleration_scaling_factor=_scaling(data, "max_acceleration_scaling_factor"),
         sample_dt=f.optional_number(data, "sample_dt", None, low=0.001, high=1.0),
+        seed=_seed(data.get("seed"), "seed"),
         extra=parse_motion_fields(data),
     )
 
@@ -155,12 +159,15 @@ def parse_seed(data: Mapping[str, Any]) -> int | None:
     options = data.get("options")
     if options is not None and not isinstance(options, dict):
         raise ProtocolError(ErrorCode.INVALID_REQUEST, "options: expected a map")
-    seed = (options or {}).get("seed", data.get("seed"))
-    if seed is None:
+    return _seed((options or {}).get("seed", data.get("seed")), "seed")
+
+
+def _seed(value: Any, name: str) -> int | None:
+    if value is None:
         return None
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise ProtocolError(ErrorCode.INVALID_REQUEST, "seed: expected an int in [0, 2**32)")
-    return seed
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**32:
+        raise ProtocolError(ErrorCode.INVALID_REQUEST, f"{name}: expected an int in [0, 2**32)")
+    return value
 
 
 def plan_failure(status: str, detail: str | None = None, **extra: Any) -> dict[str, Any]:

@@ -136,6 +136,7 @@ class Core:
         reply["planning_time_s"] = total
         reply["timings"] = {k: round(v, 6) for k, v in timer.stages.items()}
         reply["planner_id"] = req.planner_id
+        reply["seed"] = job.seed  # sent back as the request's seed, it plans this trajectory again
         log = {"planner_id": req.planner_id, "status": reply["status"], "time_s": round(total, 6),
                **{k: round(v, 6) for k, v in timer.stages.items()}}
         return PlanOutcome(reply, end, log)

@@ -3,7 +3,7 @@
 ``ping`` and ``reset`` are answered on the event loop from the server's own state. ``plan``
 is validated here (so a bad request never costs a worker), its world update is applied to the
 named scene all or nothing, and the job goes to the pool with the scene snapshot, the last
-known robot state and this episode's next seed.
+known robot state and the seed (the request's own, or this episode's next one).
 """
 
 from __future__ import annotations
@@ -111,7 +111,8 @@ class Handlers:
         epoch = self.episode.epoch
         # The scene now holds the update; the worker needs it only once (half the pickled job).
         planned = replace(request, world_update=None) if request.world_update else request
-        job = PlanJob(planned, scene, start_state, self.episode.next_seed(), budget_s)
+        seed = request.seed if request.seed is not None else self.episode.next_seed()
+        job = PlanJob(planned, scene, start_state, seed, budget_s)
         try:
             future = self._pool.submit(job, epoch, budget_s + self._config.deadline_margin_s)
         except PoolOverloaded as exc:

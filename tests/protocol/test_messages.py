@@ -113,6 +113,14 @@ def test_reset_seed_is_read_from_either_shape() -> None:
         parse_seed({"options": {"seed": -1}})
 
 
+def test_a_plan_may_carry_its_own_seed() -> None:
+    assert parse_plan({"target_joints": {"j": 0}}).seed is None
+    assert parse_plan({"target_joints": {"j": 0}, "seed": 2**32 - 1}).seed == 2**32 - 1
+    for bad in (-1, 2**32, 1.5, True, "7"):
+        with pytest.raises(ProtocolError, match="seed: expected an int"):
+            parse_plan({"target_joints": {"j": 0}, "seed": bad})
+
+
 def test_reply_builders_put_the_code_first() -> None:
     assert plan_failure(PlanStatus.NO_IK_SOLUTION, "pose")["status"] == "no_ik_solution:pose"
     assert error_reply(ErrorCode.OVERLOADED, "queue full") == {"error": "overloaded:queue full"}

@@ -28,6 +28,36 @@ def test_same_seed_after_reset_gives_the_same_trajectory(plansidecar_server) -> 
     assert trajectories[0] != trajectories[2]
 
 
+def test_a_plan_with_its_own_seed_repeats_whatever_was_planned_in_between(plansidecar_server) -> None:
+    # Agents sharing a server interleave their plans: the episode's seed sequence then depends on
+    # the others, a request's own seed does not.
+    server = plansidecar_server
+    request = {"joint_state": HOME, "target_joints": {"panda_joint1": -2.5}, "scene": "own-seed",
+               "world_update": {"is_diff": False, "collision_objects": [POST]}}
+    first = plan(server, **request, seed=11)
+    assert first["success"] is True, first["status"]
+    assert first["seed"] == 11
+    other = plan(server, **request)  # another agent's plan, on the episode's sequence
+    assert other["success"] is True and other["seed"] != 11
+    again = plan(server, **request, seed=11)
+    assert again["trajectory"] == first["trajectory"]
+    # the reply's seed, sent back, plans that trajectory again
+    assert plan(server, **request, seed=other["seed"])["trajectory"] == other["trajectory"]
+
+
+def test_a_plan_with_its_own_seed_leaves_the_episodes_sequence_alone(plansidecar_server) -> None:
+    server = plansidecar_server
+    request = {"joint_state": HOME, "target_joints": {"panda_joint1": -2.5}, "scene": "sequence",
+               "world_update": {"is_diff": False, "collision_objects": [POST]}}
+    seeds = []
+    for own in (None, 5):
+        assert server.request({"endpoint": "reset", "data": {"options": {"seed": 3}}})["status"] == "ok"
+        if own is not None:
+            assert plan(server, **request, seed=own)["seed"] == own
+        seeds.append(plan(server, **request)["seed"])
+    assert seeds[0] == seeds[1]
+
+
 def test_plan_without_joint_state_starts_where_the_last_plan_ended(plansidecar_server) -> None:
     first = plan(plansidecar_server, joint_state=HOME, target_joints={"panda_joint1": 0.6}, scene="follow")
     assert first["success"] is True
