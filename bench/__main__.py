@@ -87,11 +87,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--no-inprocess", action="store_true", help="skip the in-process core peer")
     parser.add_argument("--levels", default="1,2,4,8,16", help="concurrent clients per level (default %(default)s)")
     parser.add_argument("--plans-per-level", type=int, default=None,
-                        help="plans per concurrency level, the same problems dealt to its clients; a multiple "
-                             f"of every level ({_defaults('plans_per_level')})")
+                        help="plans per concurrency level and round, the same problems at every level, "
+                             f"taken by its clients from a shared counter ({_defaults('plans_per_level')})")
     parser.add_argument("--rounds", type=int, default=None,
                         help="server passes over the MBM problems (cut in parts spread through mplib's run) "
-                             "and runs of each concurrency level (the levels in turn), pooled "
+                             f"and rounds of the concurrency levels ({concurrency.BLOCKS_PER_ROUND} blocks per "
+                             "level each, the levels' blocks interleaved), pooled "
                              f"({_defaults('rounds')})")
     parser.add_argument("--memory-plans", type=int, default=None,
                         help=f"plans of the memory run ({_defaults('memory_plans')})")
@@ -276,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
                                        log=log, prober_realtime=args.prober_realtime, rounds=rounds,
                                        ping_interval_s=args.ping_interval_ms / 1000)
                 results["concurrency"] = {"workers": workers, "plans_per_level": plans_per_level, "rounds": rounds,
+                                          "blocks_per_round": concurrency.BLOCKS_PER_ROUND,
                                           "levels": rows,
                                           "prober_realtime": args.prober_realtime,
                                           "ping_interval_s": args.ping_interval_ms / 1000}

@@ -18,10 +18,11 @@ CALL_TIMEOUT_MS = 30_000
 
 
 def plan_arguments(problem: Problem, planning_time_s: float = PLANNING_TIME_S,
-                   scene: str | None = None) -> dict[str, Any]:
+                   scene: str | None = None, seed: int | None = None) -> dict[str, Any]:
     """Keyword arguments of AsyncPlannerClient.plan for one MBM problem.
 
-    Its world replaces the scene (``is_diff`` false); the start is the 7 arm joints.
+    Its world replaces the scene (``is_diff`` false); the start is the 7 arm joints. Without
+    ``seed`` the server's episode picks one.
     """
     arguments: dict[str, Any] = {
         "joint_state": list(problem.start),
@@ -32,6 +33,8 @@ def plan_arguments(problem: Problem, planning_time_s: float = PLANNING_TIME_S,
     }
     if scene is not None:
         arguments["scene"] = scene
+    if seed is not None:
+        arguments["seed"] = seed
     return arguments
 
 
@@ -51,11 +54,11 @@ class PlanCall:
 
 
 async def plan_problem(client: Any, problem: Problem, planning_time_s: float = PLANNING_TIME_S,
-                       scene: str | None = None) -> PlanCall:
+                       scene: str | None = None, seed: int | None = None) -> PlanCall:
     """Plan one problem through ``client`` (an AsyncPlannerClient); never raises."""
     from plansidecar.client.errors import PlanSidecarError
 
-    arguments = plan_arguments(problem, planning_time_s, scene)
+    arguments = plan_arguments(problem, planning_time_s, scene, seed)
     t0 = time.perf_counter()
     try:
         result = await client.plan(**arguments, timeout_ms=CALL_TIMEOUT_MS, raise_on_failure=False)

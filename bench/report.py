@@ -116,20 +116,23 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
     c = results.get("concurrency")
     if not c:
         return []
-    rounds = c.get("rounds", 1)
+    rounds, blocks = c.get("rounds", 1), c.get("blocks_per_round", 1)
     interval_ms = 1000 * c["ping_interval_s"]
-    lines = [f"Concurrency: N client processes, each planning its share of {c['plans_per_level']} plans "
-             f"(its own scene), server with {c['workers']} workers"
-             f"{f'; every level run {rounds} times, the levels in turn each round, and pooled (throughput: all its plans over all its wall time; the rounds column gives each run)' if rounds > 1 else ''}"
-             f"{', event loop and ZMQ I/O threads under SCHED_RR' if results.get('server_realtime_priority') else ''}"
+    lines = [f"Concurrency: N client processes (each its own scene) plan {c['plans_per_level']} problems per level "
+             f"and round, taking them one at a time from a shared counter; server with {c['workers']} workers. "
+             f"Each level runs in {rounds * blocks} blocks ({rounds} rounds of {blocks}), the levels' blocks "
+             "interleaved in turn and in reverse (1, 2, ..., 16, 16, ..., 1, ...), and pooled (throughput: all its "
+             "plans over all its blocks' wall time; the blocks column gives each). One pool of client processes "
+             "serves every level, so none starts or exits while anything is measured"
+             f"{'; event loop and ZMQ I/O threads under SCHED_RR' if results.get('server_realtime_priority') else ''}"
              f"; a prober process ({'SCHED_RR' if c.get('prober_realtime') else 'default policy'}) pings every "
              f"{interval_ms:g} ms, "
-             "and a level counts the pings it sent between the first client's start and the last client's end. "
+             "and a block counts the pings sent between its first client's start and its last client's end. "
              "The last column is how late the prober's own sleeps between pings wake up: when it is as large as "
              "the ping p99, the delay is CPU scheduling on the shared cores rather than the server's loop. "
-             f"The fixed loop is {SPEED_LOOP:,} iterations of pure Python timed just before each round: this VM's "
-             "speed drifts, and a round that began slow tends to read slow.", "",
-             "| clients | plans | success | throughput plans/s | rounds plans/s | fixed loop before each round ms "
+             f"The fixed loop is {SPEED_LOOP:,} iterations of pure Python timed just before each block: this VM's "
+             "speed drifts, and a block that began slow tends to read slow.", "",
+             "| clients | plans | success | throughput plans/s | blocks plans/s | fixed loop before each block ms "
              "| x 1 client "
              "| latency median / p95 / p99 ms | ping median / p99 ms | ping errors "
              "| prober's own wake-up delay p99 ms |",
@@ -138,10 +141,10 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
     for r in c["levels"]:
         lat, ping = r["latency_ms"], r["ping_ms"]
         scale = r["throughput_plans_per_s"] / base if base else None
-        per_round = " / ".join(_f(t, 1) for t in r.get("round_throughputs", [r["throughput_plans_per_s"]]))
-        loops = " / ".join(_f(t, 1) for t in r["round_loop_ms"])
+        per_block = " / ".join(_f(t, 1) for t in r["block_throughputs"])
+        loops = " / ".join(_f(t, 1) for t in r["block_loop_ms"])
         lines.append(f"| {r['clients']} | {r['plans']} | {r['successes']} | {_f(r['throughput_plans_per_s'], 2)} "
-                     f"| {per_round} | {loops} | {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
+                     f"| {per_block} | {loops} | {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
                      f"| {_f(ping['median'], 2)} / {_f(ping['p99'], 2)} | {r['ping_errors']} "
                      f"| {_f(r.get('prober_oversleep_ms', {}).get('p99'), 2)} |")
     failed = [f"{r['clients']} clients: `{pid}` {status}" for r in c["levels"] for pid, status in r.get("failures", [])]

@@ -1,11 +1,9 @@
-"""The concurrency suite's client processes carry what an agent's would, and outlive the level."""
+"""The concurrency suite's client processes carry what an agent's would, and outlive every block."""
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -22,26 +20,24 @@ def test_a_client_process_imports_no_planning_or_referee_stack() -> None:
     assert out.stdout.strip() == ""
 
 
-def test_a_client_that_finished_its_stream_stays_alive_until_the_level_ends(plansidecar_server) -> None:
-    # Its interpreter's exit must not share the cores with the clients and prober still measuring.
+def test_one_pool_of_clients_plans_every_level_and_none_exits_before_the_end(shared_server) -> None:
+    # An interpreter's exit must not share the cores with the clients and prober still measuring.
     from bench import concurrency
     from bench.problems import select
+    from bench.server import ROBOT_CONFIG
 
-    ctx = mp.get_context("spawn")
-    ready, go, stop, results = ctx.Semaphore(0), ctx.Event(), ctx.Event(), ctx.Queue()
-    client = ctx.Process(target=concurrency._client_main,
-                         args=(plansidecar_server.endpoint, 0, select(1)[:1], 1.0, ready, go, stop, results))
-    client.start()
-    try:
-        assert ready.acquire(timeout=60)
-        go.set()
-        outcome = results.get(timeout=60)
-        assert len(outcome["calls"]) == 1
-        time.sleep(0.5)
-        assert client.is_alive()
-        stop.set()
-        client.join(timeout=30)
-        assert client.exitcode == 0
-    finally:
-        if client.is_alive():
-            client.kill()
+    server = shared_server("--robot-config", str(ROBOT_CONFIG), "--workers", "2")
+    problems = select(1)
+    with concurrency.ClientPool(server.endpoint, 2, problems, 1.0) as pool:
+        first = pool.block(1, [(0, 10), (1, 11)])
+        assert sorted(c[3] for c in first["calls"]) == sorted(problems[i].id for i in (0, 1))
+        assert all(p.is_alive() for p in pool._clients)  # idle between blocks, not gone
+        both = pool.block(2, [(0, 10), (1, 11), (2, 12), (2, 13)])
+        # two clients took the four plans between them, each exactly once
+        assert sorted(c[3] for c in both["calls"]) == sorted(problems[i].id for i in (0, 1, 2, 2))
+        assert all(c[1] for c in first["calls"] + both["calls"])
+        assert both["wall_s"] > 0 and both["begin"] >= first["end"]
+        probe = pool.probe()
+        processes = [pool._prober, *pool._clients]
+    assert concurrency.with_probe(both, probe)["ping_errors"] == 0 and probe["latencies_ms"]
+    assert [p.exitcode for p in processes] == [0, 0, 0]
