@@ -41,3 +41,21 @@ def test_one_pool_of_clients_plans_every_level_and_none_exits_before_the_end(sha
         processes = [pool._prober, *pool._clients]
     assert concurrency.with_probe(both, probe)["ping_errors"] == 0 and probe["latencies_ms"]
     assert [p.exitcode for p in processes] == [0, 0, 0]
+
+
+def test_a_concurrency_run_reports_every_level_pooled_over_its_blocks(shared_server) -> None:
+    from bench import concurrency
+    from bench.problems import select
+    from bench.server import ROBOT_CONFIG
+
+    server = shared_server("--robot-config", str(ROBOT_CONFIG), "--workers", "2")
+    logged: list[str] = []
+    rows = concurrency.run(server.endpoint, select(1), [1, 2], 4, rounds=1, blocks_per_round=2, log=logged.append)
+    assert [r["clients"] for r in rows] == [1, 2]
+    for row in rows:
+        # each level planned its 4 plans in 2 blocks, all of them answered
+        assert row["blocks"] == 2 and row["plans"] == 4 and row["successes"] == 4
+        assert row["throughput_plans_per_s"] == row["plans"] / row["wall_s"] > 0
+        assert len(row["block_throughputs"]) == len(row["block_loop_ms"]) == 2
+        assert row["ping_errors"] == 0
+    assert len(logged) == 4 and "block 4/4" in logged[-1]
