@@ -48,6 +48,17 @@ async def test_plan_returns_typed_rows_joint_names_and_timings(plansidecar_serve
     assert result.planning_time_s is not None and result.timings
 
 
+async def test_a_plan_with_the_seed_a_result_reports_repeats_that_result(plansidecar_server) -> None:  # noqa: ANN001
+    async with AsyncPlannerClient(plansidecar_server.endpoint) as client:
+        first = await client.plan(READY, "arm", target_joints={"panda_joint1": 1.57}, world_update=POST,
+                                  scene="client_seed")
+        assert isinstance(first.seed, int)
+        again = await client.plan(READY, "arm", target_joints={"panda_joint1": 1.57}, scene="client_seed",
+                                  seed=first.seed)
+    assert again.seed == first.seed and again.trajectory == first.trajectory
+    assert PlanResult.from_reply({"success": False, "seed": True}).seed is None  # not an int seed
+
+
 async def test_a_failed_plan_raises_planning_error_with_its_status_code(plansidecar_server) -> None:  # noqa: ANN001
     async with AsyncPlannerClient(plansidecar_server.endpoint) as client:
         with pytest.raises(PlanningError) as caught:
