@@ -59,7 +59,7 @@ def _claim(counter: Any, total: int) -> int | None:
 
 def _client_main(endpoint: str, index: int, problems: list[Problem], planning_time_s: float,
                  ready: Any, tasks: Any, results: Any, counter: Any) -> None:
-    """Plan each block handed over on ``tasks`` (``(block, work)``; None ends the process)."""
+    """Plan each block's work handed over on ``tasks`` (None ends the process)."""
     async def main() -> None:
         from plansidecar.client import AsyncPlannerClient
 
@@ -67,8 +67,7 @@ def _client_main(endpoint: str, index: int, problems: list[Problem], planning_ti
             await client.ping()  # connected before any clock starts
             ready.release()
             # Blocking here holds up this loop, and nothing else runs on it between blocks.
-            while (task := tasks.get()) is not None:
-                block, work = task
+            while (work := tasks.get()) is not None:
                 calls = []
                 start = time.monotonic()
                 while (k := _claim(counter, len(work))) is not None:
@@ -78,8 +77,7 @@ def _client_main(endpoint: str, index: int, problems: list[Problem], planning_ti
                     call = await plan_problem(client, problem, planning_time_s, scene=f"bench-client-{index}",
                                               seed=seed)
                     calls.append((call.latency_ms, call.success, call.status.split(":", 1)[0], problem.id))
-                results.put({"index": index, "block": block, "start": start, "end": time.monotonic(),
-                             "calls": calls})
+                results.put({"start": start, "end": time.monotonic(), "calls": calls})
 
     asyncio.run(main())
 
@@ -165,7 +163,6 @@ class ClientPool:
                          for i in range(size)]
         self._prober = ctx.Process(target=_prober_main, args=(endpoint, self._ready, self._stop, self._probe,
                                                               prober_realtime, ping_interval_s))
-        self._blocks = 0
         self._probed: dict[str, Any] | None = None
 
     def __enter__(self) -> ClientPool:
@@ -186,10 +183,9 @@ class ClientPool:
 
     def block(self, clients: int, work: Sequence[tuple[int, int]]) -> dict[str, Any]:
         """The first ``clients`` clients plan ``work`` between them: every call and the wall time."""
-        self._blocks += 1
         self._counter.value = 0  # every client is idle between blocks
         for i in range(clients):
-            self._tasks[i].put((self._blocks, list(work)))
+            self._tasks[i].put(list(work))
         outcomes = [self._results.get(timeout=BLOCK_TIMEOUT_S) for _ in range(clients)]
         begin, end = min(o["start"] for o in outcomes), max(o["end"] for o in outcomes)
         return {"calls": [c for o in outcomes for c in o["calls"]], "begin": begin, "end": end,

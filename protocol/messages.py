@@ -141,7 +141,7 @@ def parse_plan(data: Mapping[str, Any]) -> PlanRequest:
         max_velocity_scaling_factor=_scaling(data, "max_velocity_scaling_factor"),
         max_acceleration_scaling_factor=_scaling(data, "max_acceleration_scaling_factor"),
         sample_dt=f.optional_number(data, "sample_dt", None, low=0.001, high=1.0),
-        seed=_seed(data.get("seed"), "seed"),
+        seed=_seed(data.get("seed")),
         extra=parse_motion_fields(data),
     )
 
@@ -159,14 +159,14 @@ def parse_seed(data: Mapping[str, Any]) -> int | None:
     options = data.get("options")
     if options is not None and not isinstance(options, dict):
         raise ProtocolError(ErrorCode.INVALID_REQUEST, "options: expected a map")
-    return _seed((options or {}).get("seed", data.get("seed")), "seed")
+    return _seed((options or {}).get("seed", data.get("seed")))
 
 
-def _seed(value: Any, name: str) -> int | None:
+def _seed(value: Any) -> int | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**32:
-        raise ProtocolError(ErrorCode.INVALID_REQUEST, f"{name}: expected an int in [0, 2**32)")
+        raise ProtocolError(ErrorCode.INVALID_REQUEST, "seed: expected an int in [0, 2**32)")
     return value
 
 
