@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -147,7 +149,7 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
                      f"| {per_block} | {loops} | {_f(scale, 2)} | {_f(lat['median'])} / {_f(lat['p95'])} / {_f(lat['p99'])} "
                      f"| {_f(ping['median'], 2)} / {_f(ping['p99'], 2)} | {r['ping_errors']} "
                      f"| {_f(r.get('prober_oversleep_ms', {}).get('p99'), 2)} |")
-    failed = [f"{r['clients']} clients: `{pid}` {status}" for r in c["levels"] for pid, status in r.get("failures", [])]
+    failed = [f"{r['clients']} clients{_failed_plans(r['failures'])}" for r in c["levels"] if r.get("failures")]
     if failed:
         lines += ["", "Failed plans under load (replay with `python -m bench.replay ID`): " + "; ".join(failed) + "."]
     return lines + [""]
@@ -166,12 +168,14 @@ def memory_lines(results: dict[str, Any]) -> list[str]:
             ""]
 
 
-def _failed_plans(failed: list[tuple[str, str]], limit: int = 10) -> str:
-    """`` (`box/0030` timed_out, ...)``: which plans to replay (``python -m bench.replay ID``)."""
-    if not failed:
+def _failed_plans(failed: Sequence[Sequence[str]], limit: int = 10) -> str:
+    """`` (`box/0030` timed_out x2, ...)``: which plans to replay (``python -m bench.replay ID``),
+    each (problem, status) once with its count, in the order first seen."""
+    counts = Counter((pid, code) for pid, code in failed)
+    if not counts:
         return ""
-    shown = ", ".join(f"`{pid}` {code}" for pid, code in failed[:limit])
-    return f" ({shown}{f', and {len(failed) - limit} more' if len(failed) > limit else ''})"
+    shown = ", ".join(f"`{pid}` {code}" + (f" x{n}" if n > 1 else "") for (pid, code), n in list(counts.items())[:limit])
+    return f" ({shown}{f', and {len(counts) - limit} more' if len(counts) > limit else ''})"
 
 
 def failure_lines(results: dict[str, Any], limit: int = 25) -> list[str]:

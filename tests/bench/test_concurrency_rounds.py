@@ -66,10 +66,10 @@ def test_the_table_shows_every_block_of_a_level() -> None:
                                                         "levels": rows}}))
     assert "runs in 2 blocks" in text and "| 40.0 / 80.0 | 11.2 / 11.1 |" in text and "pings every 20 ms" in text
     assert "Failed plans" not in text
-    failed = concurrency.summarize(8, [_block(8, 0.2, [1.0], failed=1)])
+    failed = concurrency.summarize(8, [_block(8, 0.2, [1.0], failed=1), _block(8, 0.2, [1.0], failed=1)])
     text = "\n".join(concurrency_table({"concurrency": {"plans_per_level": 8, "workers": 2, "ping_interval_s": 0.02,
                                                         "levels": [failed]}}))
-    assert "8 clients: `box/0000` timed_out" in text
+    assert "ID`): 8 clients (`box/0000` timed_out x2)." in text
 
 
 def test_only_pings_sent_while_the_clients_plan_are_counted() -> None:
