@@ -21,7 +21,7 @@ from typing import Any
 
 from . import concurrency, inprocess, machine, mbm, memory, report
 from .judge import Judge
-from .passes import IN_PROCESS_PROBE, PARTS_PER_PASS, part_label, server_parts
+from .passes import IN_PROCESS_PROBE, PARTS_PER_PASS, part_label, run_in_segments, server_parts
 from .peers import mplib_run
 from .problems import Problem, select
 from .server import (
@@ -137,12 +137,11 @@ def _run_mplib(problems: list[Problem], accel: list[float], planning_time_s: flo
 
     bar = Progress(len(problems), "mplib plans")
     raws: dict[str, dict[str, Any]] = {}
-    size = -(-len(problems) // segments)
-    chunks = [problems[i:i + size] for i in range(0, len(problems), size)]
-    for k, chunk in enumerate(chunks):
+
+    def plan(chunk: list[Problem]) -> None:
         raws.update(mplib_run.run(chunk, accel, planning_time_s, on_record=lambda raw: bar.step(bool(raw["success"]))))
-        if k < len(chunks) - 1:
-            between()
+
+    run_in_segments(problems, segments, plan, between)
     bar.close()
     # judged after mplib is done, like the others: the referee must not share its cores
     bar = Progress(len(problems), "judging mplib")

@@ -9,7 +9,7 @@ across the same minutes as mplib's, which is what a ratio of the two medians ass
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
@@ -28,13 +28,32 @@ class Part(Generic[T]):
     """A contiguous slice of the problems, in order; a pass's parts together are all of them."""
 
 
+def contiguous_chunks(items: Sequence[T], count: int) -> list[list[T]]:
+    """``items`` in order, cut into at most ``count`` contiguous chunks of equal size but the
+    last (fewer when there are fewer items than chunks; one empty chunk for no items)."""
+    if count < 1:
+        raise ValueError("count must be >= 1")
+    size = max(1, -(-len(items) // count))
+    return [list(items[i:i + size]) for i in range(0, len(items), size)] or [[]]
+
+
 def server_parts(problems: Sequence[T], passes: int, parts_per_pass: int) -> list[Part[T]]:
     """``passes`` passes over ``problems``, each cut into ``parts_per_pass`` contiguous parts."""
     if passes < 1 or parts_per_pass < 1:
         raise ValueError("passes and parts_per_pass must be >= 1")
-    size = max(1, -(-len(problems) // parts_per_pass))
-    slices = [list(problems[i:i + size]) for i in range(0, len(problems), size)] or [[]]
+    slices = contiguous_chunks(problems, parts_per_pass)
     return [Part(k, s) for k in range(1, passes + 1) for s in slices]
+
+
+def run_in_segments(items: Sequence[T], segments: int, run: Callable[[list[T]], None],
+                    between: Callable[[], None]) -> None:
+    """``run`` each of up to ``segments`` contiguous chunks of ``items`` in order, with
+    ``between()`` after every chunk but the last (mplib's run, with server parts between)."""
+    chunks = [c for c in contiguous_chunks(items, segments) if c]
+    for k, chunk in enumerate(chunks):
+        run(chunk)
+        if k < len(chunks) - 1:
+            between()
 
 
 IN_PROCESS_PROBE = "in-process core"
