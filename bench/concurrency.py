@@ -39,9 +39,11 @@ the two cores at 8 clients, which the workers then lacked. At 20 ms, in two alte
 one server, 8 clients planned 3 % and 7.5 % faster, and a level still sends 150-500 pings per
 round (bench/RESULTS.md, session 9)."""
 
-BLOCKS_PER_ROUND = 2
+BLOCKS_PER_ROUND = 4
 """Blocks each level's plans of a round are cut into. Shorter blocks interleave the levels more
-finely, but every block ends with a tail where fewer than N clients are still planning."""
+finely, but every block ends with a tail where fewer than N clients are still planning. The
+VM's slow and fast phases outlast a block: blocks of 480 plans spread as widely as blocks of 240
+(1 client: 66-104 plans/s), so only more blocks, not longer ones, average them out."""
 
 CONNECT_TIMEOUT_S = 120.0
 BLOCK_TIMEOUT_S = 600.0
