@@ -55,7 +55,7 @@ class RunSize:
 # time, and with 160 one hard plan near the 1 s budget moved a level's throughput by a third
 # (1-client levels read 42-61 plans/s). With 480 (6 blocks per level) the 8 / 1 ratio read
 # 1.74-2.15 over six runs, a spread its own blocks accounted for: resampling each run's blocks
-# gave it a standard deviation of 0.13-0.15. With twice the blocks, runs 61-65 read 1.90-2.02
+# gave it a standard deviation of 0.13-0.15. With twice the blocks, runs 61-66 read 1.90-2.02
 # and 0.09-0.14 (bench/RESULTS.md, session 12).
 FULL = RunSize(problems_per_scenario=None, plans_per_level=960, memory_plans=2000, rounds=3)
 QUICK = RunSize(problems_per_scenario=10, plans_per_level=32, memory_plans=200, rounds=1)

@@ -237,6 +237,11 @@ def with_probe(measured: dict[str, Any], probe: dict[str, Any]) -> dict[str, Any
             "oversleep_ms": during_load(probe["oversleep_ms"], begin, end)}
 
 
+def throughput(block: dict[str, Any]) -> float | None:
+    """A block's plans per second of its wall time (None for a block of no time)."""
+    return len(block["calls"]) / block["wall_s"] if block["wall_s"] > 0 else None
+
+
 def summarize(clients: int, blocks: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """One level's row from its blocks, pooled: plans over summed wall time, every latency and
     ping sample together, as one run as long as all of them would give."""
@@ -255,7 +260,7 @@ def summarize(clients: int, blocks: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "statuses": statuses,
         "wall_s": wall_s,
         "throughput_plans_per_s": len(calls) / wall_s if wall_s > 0 else None,
-        "block_throughputs": [len(b["calls"]) / b["wall_s"] if b["wall_s"] > 0 else None for b in blocks],
+        "block_throughputs": [throughput(b) for b in blocks],
         "block_loop_ms": [b["loop_ms"] for b in blocks],
         "latency_ms": summary([c[0] for c in calls]),
         "ping_ms": summary([x for b in blocks for x in b["ping_ms"]]),
@@ -284,8 +289,9 @@ def run(endpoint: str, problems: Sequence[Problem], levels: Sequence[int], plans
             one = pool.block(clients, block_work(problems, plans_per_level, round_index, block, blocks_per_round))
             measured.append((clients, {**one, "loop_ms": loop_ms}))
             if log is not None:
-                rate = len(one["calls"]) / one["wall_s"] if one["wall_s"] > 0 else float("nan")
-                log(f"concurrency {clients:>2} clients (block {k + 1}/{len(order)}): {rate:.2f} plans/s, "
+                rate = throughput(one)
+                log(f"concurrency {clients:>2} clients (block {k + 1}/{len(order)}): "
+                    f"{'n/a' if rate is None else f'{rate:.2f}'} plans/s, "
                     f"latency median {summary([c[0] for c in one['calls']])['median'] or 0:.1f} ms")
         probe = pool.probe()
     blocks = [(n, with_probe(m, probe)) for n, m in measured]

@@ -58,4 +58,4 @@ def test_a_concurrency_run_reports_every_level_pooled_over_its_blocks(shared_ser
         assert row["throughput_plans_per_s"] == row["plans"] / row["wall_s"] > 0
         assert len(row["block_throughputs"]) == len(row["block_loop_ms"]) == 2
         assert row["ping_errors"] == 0
-    assert len(logged) == 4 and "block 4/4" in logged[-1]
+    assert len(logged) == 4 and "block 4/4" in logged[-1] and all(" plans/s, latency median " in m for m in logged)
