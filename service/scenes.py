@@ -72,7 +72,9 @@ def apply_update(scene: SceneSnapshot, update: WorldUpdate, frames: Collection[s
     for obj in update.collision_objects:
         _check_frame(obj, frames)
         if obj.operation == "add":
-            objects[obj.id] = replace(obj, shape_poses=(), pose_given=False)
+            # replace() costs ~4 us per object and nearly every added object needs none
+            objects[obj.id] = obj if not obj.shape_poses and not obj.pose_given else replace(
+                obj, shape_poses=(), pose_given=False)
         elif obj.operation == "remove":
             if obj.id:
                 objects.pop(obj.id, None)
