@@ -19,6 +19,7 @@ state (MoveIt does the same when an object is added).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache, cached_property
 
@@ -27,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from plansidecar.protocol import CollisionObject, Mesh, Pose, Primitive
+from plansidecar.protocol.world import IDENTITY
 
 from ..scenes import SceneSnapshot
 from .model import Kinematics, body_frame_id
@@ -74,9 +76,11 @@ class World:
 
 def to_se3(pose: Pose) -> pin.SE3:
     x, y, z, w = pose.orientation
-    quat = pin.Quaternion(w, x, y, z)
-    quat.normalize()
-    return pin.SE3(quat.matrix(), np.array(pose.position, dtype=float))
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not norm > 0:
+        raise ValueError(f"pose orientation {pose.orientation} is not a rotation")
+    # one binding call (a third of building it from a Quaternion): a scene has tens of poses
+    return pin.XYZQUATToSE3(np.array([*pose.position, x / norm, y / norm, z / norm, w / norm]))
 
 
 def primitive_geometry(p: Primitive) -> coal.CollisionGeometry:
@@ -105,6 +109,9 @@ def mesh_geometry(m: Mesh) -> coal.CollisionGeometry:
 
 def object_shapes(obj: CollisionObject) -> list[tuple[coal.CollisionGeometry, pin.SE3]]:
     """Every shape of an object with its pose relative to the object's frame."""
+    if obj.pose == IDENTITY:  # most objects are posed by their shapes' poses alone
+        return ([(primitive_geometry(p), to_se3(p.pose)) for p in obj.primitives]
+                + [(mesh_geometry(m), to_se3(m.pose)) for m in obj.meshes])
     root = to_se3(obj.pose)
     out = [(primitive_geometry(p), root * to_se3(p.pose)) for p in obj.primitives]
     out += [(mesh_geometry(m), root * to_se3(m.pose)) for m in obj.meshes]
@@ -167,8 +174,34 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
             attached_ids.append((idx, att.link_name, frozenset(att.touch_links) | {att.link_name}))
             names.append(obj.id)
 
+    active, pairs = _checked_pairs(robot, names, world_ids, attached_ids, scene.allowed_collisions)
+    gm.setCollisionPairs(active, True)
+    if pairs is not None and len(pairs) != len(gm.collisionPairs):
+        pairs = None  # not the layout assumed: World reads them from the model instead
+    return World(gm, names, n, bool(world_ids or attached_ids), pairs)
+
+
+_PAIRS_KEPT = 16
+_pair_cache: dict[tuple, tuple[RobotGeometry, np.ndarray, np.ndarray]] = {}
+"""Checked-pair matrices by scene structure (body names, attachments, allowed pairs): scenes
+whose objects move but stay the same set (agents resending their world, MBM) reuse them."""
+
+
+def _checked_pairs(robot: RobotGeometry, names: list[str], world_ids: list[int],
+                   attached_ids: list[tuple[int, str, frozenset[str]]],
+                   allowed_collisions: tuple[tuple[str, str], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(bool[G, G] symmetric matrix of checked pairs, int64[P, 2] its pairs (first < second)
+    in the row-major order ``setCollisionPairs`` adds them). Read-only: they may be shared."""
+    key = (id(robot), tuple(names), tuple(world_ids), tuple((i, skip) for i, _, skip in attached_ids),
+           tuple(allowed_collisions))
+    hit = _pair_cache.pop(key, None)
+    if hit is not None and hit[0] is robot:  # the id of a robot freed since could be reused
+        _pair_cache[key] = hit
+        return hit[1], hit[2]
+    n = robot.geometry.ngeoms
+    g = len(names)
     # Which pairs are checked, as one boolean matrix (one call instead of one per pair).
-    active = np.zeros((gm.ngeoms, gm.ngeoms), dtype=bool)
+    active = np.zeros((g, g), dtype=bool)
     for i, j in robot.self_pairs:
         active[i, j] = True
     world = np.array(world_ids, dtype=np.int64)
@@ -181,15 +214,17 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
     name_id = {name: k for k, name in enumerate(dict.fromkeys(names))}
     ids = np.array([name_id[x] for x in names], dtype=np.int64)
     active &= ids[:, None] != ids[None, :]
-    for a, b in scene.allowed_collisions:
+    for a, b in allowed_collisions:
         if a in name_id and b in name_id:
             ia, ib = name_id[a], name_id[b]
             active &= ~(((ids[:, None] == ia) & (ids[None, :] == ib)) | ((ids[:, None] == ib) & (ids[None, :] == ia)))
     active |= active.T
-    gm.setCollisionPairs(active, True)
     first, second = np.nonzero(active)  # row-major: the order setCollisionPairs adds pairs in
     upper = first < second
     pairs = np.column_stack([first[upper], second[upper]]).astype(np.int64)
-    if len(pairs) != len(gm.collisionPairs):
-        pairs = None  # not the layout assumed: World reads them from the model instead
-    return World(gm, names, n, bool(world_ids or attached_ids), pairs)
+    active.flags.writeable = False
+    pairs.flags.writeable = False
+    _pair_cache[key] = (robot, active, pairs)
+    while len(_pair_cache) > _PAIRS_KEPT:
+        del _pair_cache[next(iter(_pair_cache))]
+    return active, pairs
