@@ -85,3 +85,35 @@ def test_a_checked_pair_of_two_fixed_world_objects_stays_checked(core_robot, sph
     collides = pin.computeCollisions(kin.model, kin.model.createData(), gm, gdata, q[0], False)
     assert collides == (not apart) and gdata.collisionResults[len(gm.collisionPairs) - 1].isCollision() == (not apart)
     assert bool(prefilter.certainly_free(q)[0]) == apart
+
+
+def test_scenes_with_the_same_objects_moved_share_a_layout_but_not_their_obstacles(core_robot, sphere_cache) -> None:
+    # The factory reuses a scene's bookkeeping for the next scene with the same objects and
+    # pairs; each prefilter must still see its own scene's shapes, where they now are.
+    kin, robot = core_robot
+    q = np.asarray(kin.home, dtype=float)
+    data = kin.model.createData()
+    pin.framesForwardKinematics(kin.model, data, q)
+    hand = data.oMf[kin.model.getFrameId("panda_hand")].translation
+
+    def box_at(x: float, y: float, z: float, size: float = 0.1) -> dict:
+        return {"collision_objects": [
+            {"id": "crate", "primitives": [{"type": "box", "dimensions": [size] * 3}],
+             "primitive_poses": [{"position": [x, y, z], "orientation": [0, 0, 0, 1]}]},
+            {"id": "post", "primitives": [{"type": "cylinder", "dimensions": [0.3, 0.02]}],
+             "primitive_poses": [{"position": [-0.8, 0.8, 0.15], "orientation": [0, 0, 0, 1]}]}]}
+
+    factory = SpherePrefilterFactory(cache_dir=str(sphere_cache))
+    verdicts = []
+    for world_json in (box_at(1.5, 1.5, 0.2), box_at(*hand), box_at(1.5, -1.5, 0.2), box_at(*hand, size=0.02)):
+        world = world_for(kin, robot, world_json)
+        prefilter = factory(kin, world)
+        assert prefilter is not None
+        gdata = pin.GeometryData(world.geometry)
+        exact = pin.computeCollisions(kin.model, kin.model.createData(), world.geometry, gdata, q, True)
+        free = bool(prefilter.certainly_free(q[None, :])[0])
+        assert not (free and exact)
+        verdicts.append((free, exact))
+    assert len(factory._layouts) == 1  # one layout served all four scenes
+    assert [v[1] for v in verdicts] == [False, True, False, True]
+    assert verdicts[0][0] and verdicts[2][0]

@@ -184,6 +184,7 @@ class SpherePrefilterFactory:
         self._robot_bodies: dict[tuple[int, str], tuple[BodyTree, Hull]] = {}
         self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
         self._robot_parts: dict[tuple, tuple[Any, tuple[np.ndarray, ...]]] = {}
+        self._layouts: dict[tuple, _Layout] = {}
         self.last_error: str | None = None
         """Why the last call returned None."""
 
@@ -232,6 +233,38 @@ class SpherePrefilterFactory:
         moving[:n_robot] = True
         for g in range(n_robot, ngeoms):
             moving[g] = objects[g].parentJoint != 0
+        # Scenes whose objects move but stay the same set share everything but the obstacles
+        # (~0.2 ms of numpy bookkeeping per new scene; agents and MBM resend such worlds).
+        key = (id(model), n_meshes, moving.tobytes(), pairs.tobytes())
+        layout = self._layouts.pop(key, None)
+        if layout is not None:
+            self._layouts[key] = layout  # most recently used last
+        else:
+            layout = self._layout(model, geometry, n_meshes, pairs, moving)
+            if layout.robot_part is not None:  # robot bodies only: nothing here depends on the scene's shapes
+                self._layouts[key] = layout
+                while len(self._layouts) > LAYOUTS_KEPT:
+                    self._layouts.pop(next(iter(self._layouts)))
+        obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
+                                     for g in layout.obstacle_ids.tolist()]
+        if layout.robot_part is not None:
+            robot, part = layout.robot_part
+            checker = SphereChecker(robot, layout.self_pairs, obstacles, layout.allowed, robot_part=part)
+        else:
+            ids = layout.bodies.tolist()
+            trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in ids), strict=True)
+            robot = pack_bodies(model, [objects[g] for g in ids], ids, trees, self.params, hulls)
+            tables = self._pair_tables(model, geometry, n_meshes, [tuple(p) for p in pairs.tolist()])
+            checker = SphereChecker(robot, layout.self_pairs, obstacles, layout.allowed, tables)
+        return SpherePrefilter(checker, layout.bodies, layout.obstacle_ids, layout.pair_table)
+
+    def _layout(self, model: pin.Model, geometry: pin.GeometryModel, n_meshes: int, pairs: np.ndarray,
+                moving: np.ndarray) -> _Layout:
+        """Which bodies get trees, which objects are obstacles, and how hits map to pairs."""
+        n_robot = 2 * n_meshes
+        objects = geometry.geometryObjects
+        ngeoms = geometry.ngeoms
+        moving = moving.copy()
         for i, j in pairs[~moving[pairs[:, 0]] & ~moving[pairs[:, 1]]].tolist():
             if not moving[i] and not moving[j]:
                 moving[i] = True  # two fixed world objects: give one a tree, the pair stays checked
@@ -247,29 +280,42 @@ class SpherePrefilterFactory:
         obstacle_ids = np.unique(fixed)
         obstacle_of = np.full(ngeoms, -1, np.int64)
         obstacle_of[obstacle_ids] = np.arange(len(obstacle_ids))
-        obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
-                                     for g in obstacle_ids.tolist()]
         self_pairs = body_of[pairs[first_moves & second_moves]]
         checked = np.zeros((len(obstacle_ids), len(bodies)), bool)
         checked[obstacle_of[fixed], body_of[moved]] = True
         allowed = np.argwhere(~checked)
-        # Robot-only bodies are the same GeometryObjects in every scene: reuse their packing.
-        key = (id(model), bodies.tobytes(), self_pairs.tobytes()) if bodies[-1] < n_robot else None
-        cached = self._robot_parts.get(key) if key else None
-        if cached is not None:
-            robot, part = cached
-            checker = SphereChecker(robot, self_pairs, obstacles, allowed, robot_part=part)
-        else:
-            ids = bodies.tolist()
-            trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in ids), strict=True)
-            robot = pack_bodies(model, [objects[g] for g in ids], ids, trees, self.params, hulls)
-            tables = self._pair_tables(model, geometry, n_meshes, [tuple(p) for p in pairs.tolist()])
-            checker = SphereChecker(robot, self_pairs, obstacles, allowed, tables)
-            if key:
-                self._robot_parts[key] = (robot, checker.robot_part)
+        robot_part = None
+        if bodies[-1] < n_robot:  # robot bodies only: the same GeometryObjects in every scene
+            key = (id(model), bodies.tobytes(), self_pairs.tobytes())
+            robot_part = self._robot_parts.get(key)
+            if robot_part is None:
+                ids = bodies.tolist()
+                trees, hulls = zip(*(self._body(g, objects[g], True) for g in ids), strict=True)
+                robot = pack_bodies(model, [objects[g] for g in ids], ids, trees, self.params, hulls)
+                tables = self._pair_tables(model, geometry, n_meshes, [tuple(p) for p in pairs.tolist()])
+                part = SphereChecker(robot, self_pairs, [], [], tables).robot_part
+                robot_part = self._robot_parts[key] = (robot, part)
                 while len(self._robot_parts) > 8:
                     self._robot_parts.pop(next(iter(self._robot_parts)))
-        return SpherePrefilter(checker, bodies, obstacle_ids, _pair_table(ngeoms, pairs, bodies, obstacle_ids))
+        return _Layout(bodies, obstacle_ids, self_pairs, allowed, robot_part,
+                       _pair_table(ngeoms, pairs, bodies, obstacle_ids))
+
+
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    """What a prefilter needs from a scene's structure (its bodies and pairs), not its shapes."""
+
+    bodies: np.ndarray
+    obstacle_ids: np.ndarray
+    self_pairs: np.ndarray
+    allowed: np.ndarray
+    robot_part: tuple[Any, tuple[np.ndarray, ...]] | None
+    """The packed robot and its flat arrays; None when an attached object has a tree (per scene)."""
+    pair_table: np.ndarray
+
+
+LAYOUTS_KEPT = 16
+"""Scene layouts kept per factory (least recently built dropped first)."""
 
 
 def _pair_table(ngeoms: int, pairs: np.ndarray, bodies: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
