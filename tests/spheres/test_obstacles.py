@@ -95,3 +95,30 @@ def test_mesh_and_octree_obstacles_from_coal_keep_every_contact(mbm_panda: Robot
             contacts += len(truth)
             assert truth <= _bodies_hit(checker, q)
     assert contacts > 20
+
+
+def test_primitives_pack_the_same_on_the_fast_path_as_on_the_general_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    from plansidecar.service.planning.spheres import obstacles
+
+    rng = np.random.default_rng(0)
+    worlds = []
+    for _ in range(40):
+        world = []
+        for _ in range(int(rng.integers(1, 12))):
+            kind, dims = SHAPES[int(rng.integers(len(SHAPES)))]
+            pose = None
+            if rng.random() > 0.2:
+                pose = np.eye(4)
+                pose[:3, :3] = pin.Quaternion(*rng.normal(size=4)).normalized().matrix()
+                pose[:3, 3] = rng.normal(size=3)
+            world.append(Obstacle(kind, tuple(d * rng.uniform(0.5, 2) for d in dims), pose))
+        worlds.append(world)
+    fast = [pack_obstacles(w) for w in worlds]
+    monkeypatch.setattr(obstacles, "_pack_primitives", lambda _: None)
+    for world, packed in zip(worlds, fast, strict=True):
+        general = pack_obstacles(world)
+        for name, a, b in zip(packed._fields, packed, general, strict=True):
+            if isinstance(a, np.ndarray):
+                assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), name
+            else:
+                assert a == b, name

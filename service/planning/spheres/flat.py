@@ -34,19 +34,20 @@ _F, _I, _U = 0, 1, 2
 
 def pack(arrays: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(floats, ints, bytes, layout[k] = (buffer, offset, d0, d1, d2)) for the arrays in order."""
-    parts: dict[int, list[np.ndarray]] = {_F: [], _I: [], _U: []}
-    sizes = {_F: 0, _I: 0, _U: 0}
-    layout = np.zeros((len(arrays), 5), np.int64)
-    for k, a in enumerate(arrays):
+    parts: tuple[list[np.ndarray], ...] = ([], [], [])
+    sizes = [0, 0, 0]
+    rows = []
+    for a in arrays:  # a scene's part is packed for every new scene: plain Python per array
         a = np.asarray(a)
         buf = _U if a.dtype == np.uint8 else _I if a.dtype.kind in "iu" else _F
-        shape = list(a.shape) + [1] * (3 - a.ndim)
-        layout[k] = (buf, sizes[buf], *shape)
+        shape = a.shape + (1, 1, 1)
+        rows.append((buf, sizes[buf], shape[0], shape[1], shape[2]))
         parts[buf].append(a.ravel())
         sizes[buf] += a.size
-    f = np.concatenate(parts[_F]).astype(np.float64) if parts[_F] else np.zeros(0)
-    i = np.concatenate(parts[_I]).astype(np.int64) if parts[_I] else np.zeros(0, np.int64)
-    u = np.concatenate(parts[_U]).astype(np.uint8) if parts[_U] else np.zeros(0, np.uint8)
+    layout = np.array(rows, np.int64).reshape(-1, 5)
+    f = np.concatenate(parts[_F]).astype(np.float64, copy=False) if parts[_F] else np.zeros(0)
+    i = np.concatenate(parts[_I]).astype(np.int64, copy=False) if parts[_I] else np.zeros(0, np.int64)
+    u = np.concatenate(parts[_U]).astype(np.uint8, copy=False) if parts[_U] else np.zeros(0, np.uint8)
     return f, i, u, layout
 
 

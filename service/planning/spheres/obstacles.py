@@ -125,6 +125,10 @@ def _chunks(centres: np.ndarray) -> list[np.ndarray]:
 
 
 def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
+    if obstacles and all(o.kind in KINDS for o in obstacles):
+        packed = _pack_primitives(obstacles)
+        if packed is not None:
+            return packed
     kind, dims, rot, pos, owner, point, exact = [], [], [], [], [], [], []
     g_first, g_count, g_center, g_radius = [], [], [], []
     for index, o in enumerate(obstacles):
@@ -173,6 +177,32 @@ def pack_obstacles(obstacles: Sequence[Obstacle]) -> PackedObstacles:
         np.array(g_center, np.float64).reshape(-1, 3), np.array(g_radius, np.float64),
         np.array(exact, np.uint8), len(obstacles),
     )
+
+
+def _pack_primitives(obstacles: Sequence[Obstacle]) -> PackedObstacles | None:
+    """The packing of primitives only (a scene of boxes and cylinders, the usual one) in whole
+    arrays, each primitive its own culling group; None if any is invalid (the general path then
+    names it)."""
+    n = len(obstacles)
+    poses = np.array([_EYE4 if o.pose is None else o.pose for o in obstacles], np.float64)
+    if poses.shape != (n, 4, 4) or not np.isfinite(poses).all():
+        return None
+    rows = []
+    for o in obstacles:
+        if len(o.dimensions) != _DIMS[o.kind] or not all(math.isfinite(d) and d >= 0 for d in o.dimensions):
+            return None
+        rows.append(_primitive_rows(o))
+    kinds, dims, bounds = zip(*rows, strict=True)
+    pos = np.ascontiguousarray(poses[:, :3, 3])
+    ids = np.arange(n, dtype=np.int64)
+    return PackedObstacles(
+        np.array(kinds, np.int64), np.array(dims, np.float64).reshape(-1, 3),
+        np.ascontiguousarray(poses[:, :3, :3]), pos, ids, pos.copy(), ids.copy(), np.ones(n, np.int64),
+        pos.copy(), np.array(bounds, np.float64), np.ones(n, np.uint8), n,
+    )
+
+
+_EYE4 = np.eye(4)
 
 
 class UnsupportedObstacle(ValueError):
