@@ -96,7 +96,7 @@ def _rows(value: Any, reply: Any) -> list[list[float]]:
     if not isinstance(value, list):
         raise _broken(reply, f"'trajectory' must be a list of rows, got {type(value).__name__}")
     if set(map(type, value)) <= _LIST and set(map(type, chain.from_iterable(value))) <= _FLOAT:
-        return list(map(list, value))  # the usual reply, typed in two C-level passes
+        return value  # the usual reply, typed in two C-level passes (its rows are this decode's own)
     rows = []
     for i, row in enumerate(value):
         kinds = set(map(type, row)) if isinstance(row, list) else None  # one C-level pass per row

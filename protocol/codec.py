@@ -48,19 +48,25 @@ def _check_depth(value: Any) -> None:
     """Level by level, without recursion (a recursive walk could itself be driven into
     RecursionError).
 
-    msgpack yields only dicts and lists as containers. Each level's children are typed in one
-    C-level pass, and only a level that holds containers is walked in Python: a trajectory's
-    rows of floats cost one pass over all their numbers, not one per row."""
-    if type(value) is not dict and type(value) is not list:
+    msgpack yields only dicts and lists as containers. Each level's children are gathered and
+    typed in C-level passes (lists by ``chain``, maps by ``map(dict.values)``), and only a level
+    that holds containers is sorted in Python: a trajectory's rows of floats cost two passes over
+    all their numbers, not one Python step per row."""
+    kind = type(value)
+    if kind is not dict and kind is not list:
         return
-    level: list[Any] = [value]
-    depth = 1  # of the containers in ``level``
+    lists: list[Any] = [value] if kind is list else []
+    maps: list[Any] = [value] if kind is dict else []
+    depth = 1  # of the containers in ``lists`` and ``maps``
     while True:
-        children = list(chain.from_iterable(c.values() if type(c) is dict else c for c in level))
+        children = list(chain.from_iterable(lists))
+        children += chain.from_iterable(map(dict.values, maps))
         kinds = set(map(type, children))
-        if dict not in kinds and list not in kinds:
+        has_list, has_dict = list in kinds, dict in kinds
+        if not has_list and not has_dict:
             return
         if depth >= MAX_NESTING:
             raise ProtocolError(ErrorCode.MALFORMED, f"nesting deeper than {MAX_NESTING}")
-        level = [c for c in children if type(c) is dict or type(c) is list]
+        lists = [c for c in children if type(c) is list] if has_list else []
+        maps = [c for c in children if type(c) is dict] if has_dict else []
         depth += 1
