@@ -62,6 +62,18 @@ class ScanResult:
         return len(self.states) == 0
 
 
+def allowed_masks(n_obstacles: int, n_bodies: int, allowed: Sequence[tuple[int, int]] | np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(uint8[max(K, 1), B] 1 where obstacle k is checked against body b, uint8[B] 1 where a body
+    meets any obstacle) for K obstacles with ``allowed`` (obstacle, body) pairs never reported."""
+    mask = np.ones((max(n_obstacles, 1), n_bodies), np.uint8)
+    allowed_rows = np.asarray(allowed, np.int64).reshape(-1, 2)
+    mask[allowed_rows[:, 0], allowed_rows[:, 1]] = 0
+    if not n_obstacles:
+        mask[:] = 0
+    return mask, np.ascontiguousarray(mask.any(axis=0).astype(np.uint8))
+
+
 class SphereChecker:
     """Conservative sphere checks of one robot against one scene.
 
@@ -83,9 +95,11 @@ class SphereChecker:
         pair_tables: Sequence[PairTable] = (),
         max_hits: int = 256,
         robot_part: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+        masks: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """``robot_part``: :meth:`robot_part` of a checker with the same robot, self pairs and
-        tables (it only depends on those), to skip packing them again."""
+        tables (it only depends on those), to skip packing them again. ``masks``:
+        :func:`allowed_masks` of these obstacles' count and ``allowed``, when the caller keeps them."""
         self.robot = robot
         j = robot.joints
         self._r = k.PackedRobot(
@@ -105,12 +119,8 @@ class SphereChecker:
             robot_part = flat.pack(flat.robot_part_arrays(self._r, tables, self._pairs, scratch))
         self.robot_part = robot_part
         self._o = pack_obstacles(obstacles)
-        self._mask = np.ones((max(len(obstacles), 1), robot.n_bodies), np.uint8)
-        allowed_rows = np.asarray(allowed, np.int64).reshape(-1, 2)
-        self._mask[allowed_rows[:, 0], allowed_rows[:, 1]] = 0
-        if not len(obstacles):
-            self._mask[:] = 0
-        self._active = np.ascontiguousarray(self._mask.any(axis=0).astype(np.uint8))
+        self._mask, self._active = masks if masks is not None else allowed_masks(len(obstacles), robot.n_bodies,
+                                                                                 allowed)
         self._hits = np.zeros((max_hits, 3), np.int64)
         self._row_state = np.zeros(max_hits, np.int64)
         """Hit state of each row of ``_hits`` (scans fill it; reused, like ``_hits``)."""

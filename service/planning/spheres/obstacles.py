@@ -214,10 +214,12 @@ def obstacle_from_coal(geometry: object, pose: np.ndarray) -> Obstacle:
     geometry at ``pose`` (base <- geometry, 4x4)."""
     import coal
 
-    if float(getattr(geometry, "getSweptSphereRadius", lambda: 0.0)()) > 0.0:
+    swept = getattr(geometry, "getSweptSphereRadius", None)
+    if swept is not None and float(swept()) > 0.0:
         raise UnsupportedObstacle("swept-sphere inflated geometry")
     if isinstance(geometry, coal.Box):
-        return Obstacle("box", tuple(2.0 * float(h) for h in geometry.halfSide), pose)
+        hx, hy, hz = geometry.halfSide.tolist()
+        return Obstacle("box", (2.0 * hx, 2.0 * hy, 2.0 * hz), pose)
     if isinstance(geometry, coal.Sphere):
         return Obstacle("sphere", (float(geometry.radius),), pose)
     if isinstance(geometry, coal.Cylinder):

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import flat
-from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, UNTIL_CERTAIN, SphereChecker
+from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, UNTIL_CERTAIN, SphereChecker, allowed_masks
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -249,7 +249,8 @@ class SpherePrefilterFactory:
                                      for g in layout.obstacle_ids.tolist()]
         if layout.robot_part is not None:
             robot, part = layout.robot_part
-            checker = SphereChecker(robot, layout.self_pairs, obstacles, layout.allowed, robot_part=part)
+            checker = SphereChecker(robot, layout.self_pairs, obstacles, layout.allowed, robot_part=part,
+                                    masks=layout.masks)
         else:
             ids = layout.bodies.tolist()
             trees, hulls = zip(*(self._body(g, objects[g], g < n_robot) for g in ids), strict=True)
@@ -298,7 +299,8 @@ class SpherePrefilterFactory:
                 while len(self._robot_parts) > 8:
                     self._robot_parts.pop(next(iter(self._robot_parts)))
         return _Layout(bodies, obstacle_ids, self_pairs, allowed, robot_part,
-                       _pair_table(ngeoms, pairs, bodies, obstacle_ids))
+                       _pair_table(ngeoms, pairs, bodies, obstacle_ids),
+                       None if robot_part is None else allowed_masks(len(obstacle_ids), robot_part[0].n_bodies, allowed))
 
 
 @dataclass(frozen=True, slots=True)
@@ -312,6 +314,8 @@ class _Layout:
     robot_part: tuple[Any, tuple[np.ndarray, ...]] | None
     """The packed robot and its flat arrays; None when an attached object has a tree (per scene)."""
     pair_table: np.ndarray
+    masks: tuple[np.ndarray, np.ndarray] | None
+    """:func:`~.checker.allowed_masks` of the obstacles and ``allowed`` (with ``robot_part``)."""
 
 
 LAYOUTS_KEPT = 16
