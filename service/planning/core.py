@@ -180,10 +180,10 @@ class Core:
         start = q_start_full[group.q_index].copy()
         if not checker.state_valid(start):
             raise PlanFailed(PlanStatus.START_STATE_IN_COLLISION, _names(checker.first_collision(start)))
-        rng = np.random.default_rng(job.seed)
         if shaped(MotionFields.from_extra(req.extra)):  # Cartesian, constrained or relative goals
             timer.add("setup_s", time.perf_counter() - t)
-            return plan_shaped(self, job, req, group, checker, q_start_full, rng, deadline, timer)
+            return plan_shaped(self, job, req, group, checker, q_start_full, np.random.default_rng(job.seed),
+                               deadline, timer)
         pose_target = None
         pose_frame = group.tip_frame
         goals: list[np.ndarray]
@@ -197,7 +197,9 @@ class Core:
             t = time.perf_counter()
             pose_frame = self._pose_frame(req, group)
             pose_target = pose_to_se3(req.target_pose)
-            goals = self._ik_goals(req, group, checker, q_start_full, pose_frame, pose_target, rng,
+            # seeded here, not for joint goals: a Generator costs ~13 us and only IK draws from it
+            goals = self._ik_goals(req, group, checker, q_start_full, pose_frame, pose_target,
+                                   np.random.default_rng(job.seed),
                                    t_begin + budget_s * IK_TIME_SHARE)
             timer.add("ik_s", time.perf_counter() - t)
         else:
@@ -428,7 +430,7 @@ class Core:
             self._retire(self._checkers)
         else:
             self._checkers.move_to_end(key)
-        checker.q_fixed = q_start_full.copy()
+            checker.q_fixed = q_start_full  # the setter copies it
         return checker
 
 
