@@ -32,7 +32,7 @@ ALWAYS_IN_COLLISION_FRACTION = 0.95
 _CACHE_VERSION = 1
 
 
-@dataclass(slots=True)
+@dataclass(slots=True, weakref_slot=True)  # scene_geometry's pair cache holds it weakly
 class RobotGeometry:
     """Collision bodies of the robot alone, plus the link pairs that are checked against each other."""
 

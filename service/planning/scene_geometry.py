@@ -20,6 +20,7 @@ state (MoveIt does the same when an object is added).
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from functools import cache, cached_property
 
@@ -182,7 +183,7 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
 
 
 _PAIRS_KEPT = 16
-_pair_cache: dict[tuple, tuple[RobotGeometry, np.ndarray, np.ndarray]] = {}
+_pair_cache: dict[tuple, tuple[weakref.ref[RobotGeometry], np.ndarray, np.ndarray]] = {}
 """Checked-pair matrices by scene structure (body names, attachments, allowed pairs): scenes
 whose objects move but stay the same set (agents resending their world, MBM) reuse them."""
 
@@ -195,7 +196,7 @@ def _checked_pairs(robot: RobotGeometry, names: list[str], world_ids: list[int],
     key = (id(robot), tuple(names), tuple(world_ids), tuple((i, skip) for i, _, skip in attached_ids),
            tuple(allowed_collisions))
     hit = _pair_cache.pop(key, None)
-    if hit is not None and hit[0] is robot:  # the id of a robot freed since could be reused
+    if hit is not None and hit[0]() is robot:  # the id of a robot freed since could be reused
         _pair_cache[key] = hit
         return hit[1], hit[2]
     n = robot.geometry.ngeoms
@@ -224,7 +225,7 @@ def _checked_pairs(robot: RobotGeometry, names: list[str], world_ids: list[int],
     pairs = np.column_stack([first[upper], second[upper]]).astype(np.int64)
     active.flags.writeable = False
     pairs.flags.writeable = False
-    _pair_cache[key] = (robot, active, pairs)
+    _pair_cache[key] = (weakref.ref(robot), active, pairs)  # a cache must not keep a robot's meshes alive
     while len(_pair_cache) > _PAIRS_KEPT:
         del _pair_cache[next(iter(_pair_cache))]
     return active, pairs

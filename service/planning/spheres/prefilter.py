@@ -319,7 +319,7 @@ class _Layout:
 
 
 LAYOUTS_KEPT = 16
-"""Scene layouts kept per factory (least recently built dropped first)."""
+"""Scene layouts kept per factory (least recently used dropped first)."""
 
 
 def _pair_table(ngeoms: int, pairs: np.ndarray, bodies: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
