@@ -16,7 +16,14 @@ import numpy as np
 import pinocchio as pin
 
 from . import flat
-from .checker import HIT_CERTAIN, HIT_INSIDE, HIT_SELF_INSIDE, UNTIL_CERTAIN, SphereChecker, allowed_masks
+from .checker import (
+    HIT_CERTAIN,
+    HIT_INSIDE,
+    HIT_SELF_INSIDE,
+    UNTIL_CERTAIN,
+    SphereChecker,
+    allowed_masks,
+)
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
