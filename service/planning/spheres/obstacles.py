@@ -79,12 +79,16 @@ class PackedObstacles(NamedTuple):
     n_owners: int
 
 
+def _primitive_dims_ok(o: Obstacle) -> bool:
+    return len(o.dimensions) == _DIMS[o.kind] and all(math.isfinite(d) and d >= 0 for d in o.dimensions)
+
+
 def _validated(o: Obstacle, where: str) -> np.ndarray:
     pose = np.eye(4) if o.pose is None else np.asarray(o.pose, np.float64)
     if pose.shape != (4, 4) or not np.isfinite(pose).all():
         raise ValueError(f"{where}: pose must be a finite 4x4 matrix")
     if o.kind in _DIMS:
-        if len(o.dimensions) != _DIMS[o.kind] or not all(math.isfinite(d) and d >= 0 for d in o.dimensions):
+        if not _primitive_dims_ok(o):
             raise ValueError(f"{where}: {o.kind} needs {_DIMS[o.kind]} non-negative dimensions, got {o.dimensions}")
     elif o.kind in ("voxels", "mesh"):
         if o.points is None or np.asarray(o.points).ndim != 2:
@@ -189,7 +193,7 @@ def _pack_primitives(obstacles: Sequence[Obstacle]) -> PackedObstacles | None:
         return None
     rows = []
     for o in obstacles:
-        if len(o.dimensions) != _DIMS[o.kind] or not all(math.isfinite(d) and d >= 0 for d in o.dimensions):
+        if not _primitive_dims_ok(o):
             return None
         rows.append(_primitive_rows(o))
     kinds, dims, bounds = zip(*rows, strict=True)
