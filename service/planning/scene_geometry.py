@@ -32,6 +32,7 @@ from plansidecar.protocol import CollisionObject, Mesh, Pose, Primitive
 from plansidecar.protocol.world import IDENTITY
 
 from ..scenes import SceneSnapshot
+from .lru import LruCache
 from .model import Kinematics, body_frame_id
 from .robot_geometry import RobotGeometry
 
@@ -110,13 +111,13 @@ def mesh_geometry(m: Mesh) -> coal.CollisionGeometry:
 
 def object_shapes(obj: CollisionObject) -> list[tuple[coal.CollisionGeometry, pin.SE3]]:
     """Every shape of an object with its pose relative to the object's frame."""
-    if obj.pose == IDENTITY:  # most objects are posed by their shapes' poses alone
-        return ([(primitive_geometry(p), to_se3(p.pose)) for p in obj.primitives]
-                + [(mesh_geometry(m), to_se3(m.pose)) for m in obj.meshes])
-    root = to_se3(obj.pose)
-    out = [(primitive_geometry(p), root * to_se3(p.pose)) for p in obj.primitives]
-    out += [(mesh_geometry(m), root * to_se3(m.pose)) for m in obj.meshes]
-    return out
+    root = None if obj.pose == IDENTITY else to_se3(obj.pose)  # most objects: their shapes' poses alone
+
+    def placed(pose: Pose) -> pin.SE3:
+        return to_se3(pose) if root is None else root * to_se3(pose)
+
+    return ([(primitive_geometry(p), placed(p.pose)) for p in obj.primitives]
+            + [(mesh_geometry(m), placed(m.pose)) for m in obj.meshes])
 
 
 def uses_link_frames(scene: SceneSnapshot, base_link: str) -> bool:
@@ -182,8 +183,7 @@ def build_world(kin: Kinematics, robot: RobotGeometry, scene: SceneSnapshot, q_s
     return World(gm, names, n, bool(world_ids or attached_ids), pairs)
 
 
-_PAIRS_KEPT = 16
-_pair_cache: dict[tuple, tuple[weakref.ref[RobotGeometry], np.ndarray, np.ndarray]] = {}
+_pair_cache: LruCache[tuple, tuple[weakref.ref[RobotGeometry], np.ndarray, np.ndarray]] = LruCache(16)
 """Checked-pair matrices by scene structure (body names, attachments, allowed pairs): scenes
 whose objects move but stay the same set (agents resending their world, MBM) reuse them."""
 
@@ -195,9 +195,8 @@ def _checked_pairs(robot: RobotGeometry, names: list[str], world_ids: list[int],
     in the row-major order ``setCollisionPairs`` adds them). Read-only: they may be shared."""
     key = (id(robot), tuple(names), tuple(world_ids), tuple((i, skip) for i, _, skip in attached_ids),
            tuple(allowed_collisions))
-    hit = _pair_cache.pop(key, None)
+    hit = _pair_cache.get(key)
     if hit is not None and hit[0]() is robot:  # the id of a robot freed since could be reused
-        _pair_cache[key] = hit
         return hit[1], hit[2]
     n = robot.geometry.ngeoms
     g = len(names)
@@ -225,7 +224,5 @@ def _checked_pairs(robot: RobotGeometry, names: list[str], world_ids: list[int],
     pairs = np.column_stack([first[upper], second[upper]]).astype(np.int64)
     active.flags.writeable = False
     pairs.flags.writeable = False
-    _pair_cache[key] = (weakref.ref(robot), active, pairs)  # a cache must not keep a robot's meshes alive
-    while len(_pair_cache) > _PAIRS_KEPT:
-        del _pair_cache[next(iter(_pair_cache))]
+    _pair_cache.put(key, (weakref.ref(robot), active, pairs))  # a cache must not keep a robot's meshes alive
     return active, pairs

@@ -124,3 +124,15 @@ def test_the_world_lists_its_collision_pairs_in_the_models_order(mbm_panda, mbm_
         assert world.pairs is not None  # built from the pair matrix, not read back one by one
         listed = [(int(p.first), int(p.second)) for p in world.geometry.collisionPairs]
         assert [tuple(p) for p in world.pairs.tolist()] == listed
+
+
+def test_scenes_with_the_same_objects_but_other_allowed_pairs_do_not_share_pairs(panda):
+    # The checked-pair matrix is cached by the scene's structure; the allowed pairs are part of
+    # it, so alternating them must alternate the verdict (and the pairs the model lists).
+    ball = [_sphere("ball", 0.05, HAND_XYZ)]
+    allowed = [["ball", "panda_hand"], ["ball", "panda_leftfinger"], ["ball", "panda_rightfinger"],
+               ["ball", "panda_link7"]]
+    for _ in range(2):
+        assert _start_status(panda, {"is_diff": False, "collision_objects": ball}) == "start_state_in_collision"
+        assert _start_status(panda, {"is_diff": False, "collision_objects": ball,
+                                     "allowed_collisions": allowed}) != "start_state_in_collision"

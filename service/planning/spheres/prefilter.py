@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..lru import LruCache
 from . import flat
 from .checker import (
     HIT_CERTAIN,
@@ -30,6 +31,9 @@ from .pair_tables import PairTable, build_pair_tables
 from .robot import BodyTree, Hull, hull_of, pack_bodies, tree_for
 from .surfaces import UnsupportedGeometry
 from .tree import TreeParams
+
+LAYOUTS_KEPT = 16
+"""Scene layouts kept per factory (least recently used dropped first)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,7 +195,7 @@ class SpherePrefilterFactory:
         self._robot_bodies: dict[tuple[int, str], tuple[BodyTree, Hull]] = {}
         self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
         self._robot_parts: dict[tuple, tuple[Any, tuple[np.ndarray, ...]]] = {}
-        self._layouts: dict[tuple, _Layout] = {}
+        self._layouts: LruCache[tuple, _Layout] = LruCache(LAYOUTS_KEPT)
         self.last_error: str | None = None
         """Why the last call returned None."""
 
@@ -243,15 +247,11 @@ class SpherePrefilterFactory:
         # Scenes whose objects move but stay the same set share everything but the obstacles
         # (~0.2 ms of numpy bookkeeping per new scene; agents and MBM resend such worlds).
         key = (id(model), n_meshes, moving.tobytes(), pairs.tobytes())
-        layout = self._layouts.pop(key, None)
-        if layout is not None:
-            self._layouts[key] = layout  # most recently used last
-        else:
+        layout = self._layouts.get(key)
+        if layout is None:
             layout = self._layout(model, geometry, n_meshes, pairs, moving)
             if layout.robot_part is not None:  # robot bodies only: nothing here depends on the scene's shapes
-                self._layouts[key] = layout
-                while len(self._layouts) > LAYOUTS_KEPT:
-                    self._layouts.pop(next(iter(self._layouts)))
+                self._layouts.put(key, layout)
         obstacles: list[Obstacle] = [obstacle_from_coal(objects[g].geometry, objects[g].placement.homogeneous)
                                      for g in layout.obstacle_ids.tolist()]
         if layout.robot_part is not None:
@@ -323,10 +323,6 @@ class _Layout:
     pair_table: np.ndarray
     masks: tuple[np.ndarray, np.ndarray] | None
     """:func:`~.checker.allowed_masks` of the obstacles and ``allowed`` (with ``robot_part``)."""
-
-
-LAYOUTS_KEPT = 16
-"""Scene layouts kept per factory (least recently used dropped first)."""
 
 
 def _pair_table(ngeoms: int, pairs: np.ndarray, bodies: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
