@@ -29,8 +29,10 @@ body possibly inside another) counts as a collision unless both shapes are solid
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+import weakref
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from functools import cache, cached_property
 from typing import Any, Protocol
 
@@ -83,22 +85,26 @@ class ScanningPrefilter(Prefilter, Protocol):
     scans: bool
     """False: only ``certainly_free`` is usable (the scans' state coordinates differ from q)."""
 
-    def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
-                           start: int = 0) -> PrefilterHit | None:
-        """Polyline through rows (linear between them, states <= max_step_rad apart per joint):
-        row 0 if ``include_first``, then per segment its end, then its interior middle first."""
-        ...
-
     def polyline_hits(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool, start: int,
                       max_hits: int) -> tuple[list[PrefilterHit], int]:
-        """Up to ``max_hits`` hits of one such scan in order, and the position after the last."""
+        """The polyline through rows (linear between them, states <= max_step_rad apart per
+        joint; row 0 if ``include_first``, then per segment its end, then its interior middle
+        first) from position ``start``: up to ``max_hits`` hits in order, and the position
+        after the last."""
         ...
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> PrefilterHit | None:
+        """The first of the states ``q_full[start:]`` the prefilter cannot clear."""
         ...
 
-    def state_hit(self, q_full: np.ndarray) -> PrefilterHit | None:
-        """One state (nq,), float64 and contiguous. A ``certain`` hit may leave ``q`` empty."""
+    def bound_state_hit(self, row: np.ndarray) -> Callable[[], PrefilterHit | None]:
+        """The hit of the state in the caller's buffer (nq,) at each call; None when clear.
+        A ``certain`` hit may leave ``q`` empty."""
+        ...
+
+    def bound_edge_hit(self, rows: np.ndarray) -> Callable[[float, int], PrefilterHit | None]:
+        """``(step_rad, start) ->`` the first hit from position ``start`` on the motion
+        ``rows[0] -> rows[1]`` (the caller's (2, nq) buffer; row 0 excluded); None when clear."""
         ...
 
 
@@ -127,6 +133,36 @@ def edge_states(qa: np.ndarray, qb: np.ndarray, max_step: float = MAX_JOINT_STEP
     return qa[None, :] + t[:, None] * (qb - qa)[None, :]
 
 
+@dataclass(frozen=True, slots=True)
+class RowChecks:
+    """:meth:`Checker.row_checks`: write a state's group values into ``state_row[columns]``
+    (or a motion's ends into ``edge_rows[0 | 1, columns]``), then call the check."""
+
+    state_row: np.ndarray
+    """float64[nq]: a full state; its columns outside the group hold ``q_fixed``."""
+    edge_rows: np.ndarray
+    """float64[2, nq]: a motion's two ends, likewise."""
+    columns: np.ndarray
+    """int64[dof]: the group's columns in those rows."""
+    state_valid: Callable[[], bool]
+    """:meth:`Checker.state_valid` of ``state_row``."""
+    motion_valid: Callable[[], bool]
+    """:meth:`Checker.motion_valid` from ``edge_rows[0]`` (assumed checked) to ``edge_rows[1]``."""
+
+
+def row_checks_of(checker: Any) -> RowChecks:
+    """:attr:`Checker.row_checks`, or row checks through the narrow interface (``group``,
+    ``state_valid``, ``motion_valid``) of anything else: a wrapper such as
+    :class:`~.constraints.ConstrainedChecker` adds tests that its inner checker's rows skip."""
+    if isinstance(checker, Checker):
+        return checker.row_checks
+    dof = checker.group.dof
+    state_row, edge_rows = np.zeros(dof), np.zeros((2, dof))
+    me = weakref.proxy(checker)  # the planner keeps these per checker (see Checker.row_checks)
+    return RowChecks(state_row, edge_rows, np.arange(dof), lambda: me.state_valid(state_row),
+                     lambda: me.motion_valid(edge_rows[0], edge_rows[1]))
+
+
 class Checker:
     """Collision checks in the group's coordinates; joints outside the group stay at ``q_fixed``."""
 
@@ -149,7 +185,6 @@ class Checker:
         # Built now although 14 % of MBM plans never use it: it is the scene's setup, and built
         # lazily its ~0.15 ms landed in whichever stage first needed an exact check.
         self._gdata = _exact_data(world.geometry)
-        self.states_checked = 0
         self._motion_step_rad = MAX_JOINT_STEP_RAD
 
     @property
@@ -160,8 +195,12 @@ class Checker:
     @q_fixed.setter
     def q_fixed(self, q: np.ndarray) -> None:
         self._q_fixed = np.array(q, dtype=float)
-        self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
-        self._state_row = self._q_fixed.copy()
+        if getattr(self, "_state_row", None) is None or self._state_row.shape != self._q_fixed.shape:
+            self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
+            self._state_row = self._q_fixed.copy()
+        else:  # in place: the callbacks of :meth:`row_checks` hold these buffers
+            self._edge_rows[:] = self._q_fixed
+            self._state_row[:] = self._q_fixed
 
     @contextmanager
     def tentative_motions(self, step_rad: float) -> Iterator[None]:
@@ -232,34 +271,22 @@ class Checker:
                 return True  # k < 0: a pair the world does not list cannot be cleared here
         return False
 
-    def _polyline_valid(self, rows_full: np.ndarray, include_first: bool, batch: int = 1,
-                        step_rad: float = MAX_JOINT_STEP_RAD) -> bool:
-        """``batch`` > 1: take up to that many sphere hits per scan (for polylines expected free)."""
-        scanner = self._scanner
+    def _polyline_valid(self, rows_full: np.ndarray) -> bool:
+        """Every state of the polyline through the rows (the first one included) at
+        MAX_JOINT_STEP_RAD, taking up to PATH_HIT_BATCH sphere hits per scan."""
         position = 0
-        if batch > 1:
-            while True:
-                hits, position = scanner.polyline_hits(rows_full, step_rad, include_first, position, batch)
-                if not hits:
-                    return True
-                if any(self._confirms(hit) for hit in hits):
-                    return False
         while True:
-            hit = scanner.first_polyline_hit(rows_full, step_rad, include_first, position)
-            if hit is None:
+            hits, position = self._scanner.polyline_hits(rows_full, MAX_JOINT_STEP_RAD, True, position, PATH_HIT_BATCH)
+            if not hits:
                 return True
-            if self._confirms(hit):
+            if any(self._confirms(hit) for hit in hits):
                 return False
-            position = hit.next_position
 
     # -- the interface ------------------------------------------------------------------------
     def state_valid(self, q_group: np.ndarray | Sequence[float]) -> bool:
-        self.states_checked += 1
         if self._scanner is not None:
-            q = self._state_row
-            q[self._cols] = q_group
-            hit = self._scanner.state_hit(q)
-            return hit is None or not self._confirms(hit)
+            self._state_row[self._cols] = q_group
+            return self.row_checks.state_valid()
         q = self.full(np.asarray(q_group, dtype=float))
         if self.prefilter is not None and self.prefilter.certainly_free(q[None, :])[0]:
             return True
@@ -269,7 +296,6 @@ class Checker:
         """Whether all states (rows) are free; stops at the first collision, in row order."""
         if len(qs_group) == 0:
             return True
-        self.states_checked += len(qs_group)
         q = self._full_batch(np.asarray(qs_group, dtype=float))
         if self._scanner is not None:
             position = 0
@@ -303,18 +329,53 @@ class Checker:
         """The straight joint-space motion qa -> qb at MAX_JOINT_STEP_RAD (qa assumed checked;
         a coarser step inside :meth:`tentative_motions`)."""
         if self._scanner is not None:
-            rows = self._edge_rows  # the scan copies nothing from it: reuse one buffer
+            rows = self._edge_rows
             rows[0, self._cols] = qa
             rows[1, self._cols] = qb
-            return self._polyline_valid(rows, False, 1, self._motion_step_rad)
+            return self.row_checks.motion_valid()
         qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         return self.states_valid(edge_states(qa, qb, self._motion_step_rad))
+
+    @cached_property
+    def row_checks(self) -> RowChecks:
+        """Buffers a caller writes group states into, and the checks that read them.
+
+        The planner's callbacks copy each OMPL state straight into these rows and call the
+        checks (~100 times per plan): no list, no numpy assignment, and the sphere kernels
+        bound once. The same answers as :meth:`state_valid` and :meth:`motion_valid`
+        (inside :meth:`tentative_motions` too)."""
+        state_row, edge_rows = self._state_row, self._edge_rows
+        cols = np.asarray(self.group.q_index)
+        # The checker keeps these closures: a strong reference back would make a cycle that only
+        # the cyclic GC frees, while the core frees retired scenes by reference count after replying.
+        me = weakref.proxy(self)
+        if self._scanner is None:
+            return RowChecks(state_row, edge_rows, cols, lambda: me.state_valid(state_row[cols]),
+                             lambda: me.motion_valid(edge_rows[0, cols], edge_rows[1, cols]))
+        state_hit = self._scanner.bound_state_hit(state_row)
+        edge_hit = self._scanner.bound_edge_hit(edge_rows)
+
+        def state_valid() -> bool:
+            hit = state_hit()
+            return hit is None or not me._confirms(hit)
+
+        def motion_valid() -> bool:
+            step, position = me._motion_step_rad, 0
+            while True:
+                hit = edge_hit(step, position)
+                if hit is None:
+                    return True
+                if me._confirms(hit):
+                    return False
+                position = hit.next_position
+
+        return RowChecks(state_row, edge_rows, cols, state_valid, motion_valid)
 
     def path_valid(self, path: np.ndarray) -> bool:
         """Every straight segment between consecutive rows, and the first row."""
         path = np.asarray(path, dtype=float)
         if self._scanner is not None:
-            return self._polyline_valid(self._full_batch(path), True, PATH_HIT_BATCH)
+            return self._polyline_valid(self._full_batch(path))
         parts = [path[:1]] + [edge_states(path[i], path[i + 1]) for i in range(len(path) - 1)]
         return self.states_valid(np.concatenate(parts))
 

@@ -1,8 +1,8 @@
 """OMPL behind one function: a collision-free waypoint path from a start to one of several goals.
 
 The planner knows nothing about geometry: it asks a :class:`~.checker.Checker` about states
-(``state_valid``) and straight motions (``motion_valid``, through a Python
-``ob.MotionValidator``, so OMPL's own L2 resolution is never used).
+and straight motions (through a Python ``ob.MotionValidator``, so OMPL's own L2 resolution is
+never used), by copying each OMPL state into the checker's :class:`~.checker.RowChecks` rows.
 
 Reproducibility: OMPL draws every RNG's seed from one process-wide seed generator. Calling
 ``ompl.util.RNG.setSeed(seed)`` before building a fresh space and planner re-seeds
@@ -16,14 +16,17 @@ are only reproducible as far as timing allows.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from .checker import Checker
+from .checker import Checker, RowChecks, row_checks_of
 
 DEFAULT_RANGE_RAD = 0.5
 """Extension step of the tree planners (OMPL's default is ~2.7 here). On all 300 MBM Panda
@@ -43,15 +46,43 @@ def seed_ompl(seed: int) -> None:
 
 
 class _EdgeValidator(ob.MotionValidator):
-    def __init__(self, si: ob.SpaceInformation, checker: Checker, dof: int) -> None:
+    def __init__(self, si: ob.SpaceInformation, check_motion: Callable[[ob.State, ob.State], bool]) -> None:
         super().__init__(si)
-        self._checker = checker
-        self._range = range(dof)
+        self._check_motion = check_motion
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
-        r = self._range
-        # lists, not arrays: the checker copies them into its own buffers (0.4 us less per call)
-        return self._checker.motion_valid([s1[i] for i in r], [s2[i] for i in r])
+        return self._check_motion(s1, s2)
+
+
+def ompl_callbacks(checks: RowChecks) -> tuple[Callable[[ob.State], bool], Callable[[ob.State, ob.State], bool]]:
+    """OMPL's ``isValid(s)`` and ``checkMotion(s1, s2)`` on a checker's rows."""
+    return _callback_factory(tuple(int(c) for c in checks.columns), checks.state_row.shape[0])(
+        memoryview(checks.state_row), memoryview(checks.edge_rows).cast("B").cast("d"),
+        checks.state_valid, checks.motion_valid)
+
+
+@cache
+def _callback_factory(columns: tuple[int, ...], nq: int) -> Callable[..., tuple[Callable, Callable]]:
+    """Builds the callbacks with one generated line per joint (``row[0] = s[0]; ...``): copying
+    an OMPL state that way costs ~0.5 us, against ~1.8 us for a list comprehension and a numpy
+    assignment, on each of a plan's ~100 callbacks. Compiled once per column layout."""
+    one = "; ".join(f"row[{c}] = s[{j}]" for j, c in enumerate(columns))
+    first = "; ".join(f"rows[{c}] = s1[{j}]" for j, c in enumerate(columns))
+    second = "; ".join(f"rows[{nq + c}] = s2[{j}]" for j, c in enumerate(columns))
+    source = (
+        "def make(row, rows, state_valid, motion_valid):\n"
+        "    def is_valid(s):\n"
+        f"        {one}\n"
+        "        return state_valid()\n"
+        "    def check_motion(s1, s2):\n"
+        f"        {first}\n"
+        f"        {second}\n"
+        "        return motion_valid()\n"
+        "    return is_valid, check_motion\n"
+    )
+    namespace: dict[str, Any] = {}
+    exec(compile(source, f"<ompl callbacks {columns}>", "exec"), namespace)  # noqa: S102 (source built from ints)
+    return namespace["make"]
 
 
 @dataclass(slots=True)
@@ -80,16 +111,9 @@ class OmplProblem:
         space.setBounds(bounds)
         self.space = space
         si = ob.SpaceInformation(space)
-        dof = g.dof
-
-        dofs = range(dof)
-
-        def valid(s: ob.State) -> bool:
-            return checker.state_valid([s[i] for i in dofs])
-
-        self._valid = valid
-        si.setStateValidityChecker(valid)
-        self._validator = _EdgeValidator(si, checker, dof)  # OMPL keeps a raw pointer: hold it here
+        is_valid, check_motion = ompl_callbacks(row_checks_of(checker))
+        si.setStateValidityChecker(is_valid)
+        self._validator = _EdgeValidator(si, check_motion)  # OMPL keeps a raw pointer: hold it here
         si.setMotionValidator(self._validator)
         si.setup()
         self.si = si

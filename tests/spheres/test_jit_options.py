@@ -43,3 +43,22 @@ def test_both_flag_sets_give_the_same_answers() -> None:
     plain = nb.njit(_min_gap)
     for point in rng.normal(size=(20, 3)):
         assert hot(centers, radii, point) == plain(centers, radii, point) == _min_gap(centers, radii, point)
+
+
+def _weighted_sum(values: np.ndarray, weight: float, rows: np.ndarray) -> float:
+    total = 0.0
+    for i in range(rows.shape[0]):
+        total += weight * values[rows[i]]
+    return total
+
+
+def test_an_entry_point_answers_as_its_dispatcher_and_is_found_again_by_argument_types() -> None:
+    kernel = nb.njit(cache=False)(_weighted_sum)
+    values, rows = np.arange(5.0), np.array([4, 1, 1], np.int64)
+    direct = jit.entry_point(kernel, (values, 2.0, rows))
+    assert direct(values, 2.0, rows) == kernel(values, 2.0, rows) == 12.0
+    assert direct(values * 2, 0.5, rows[:1].copy()) == 4.0  # same types, other buffers
+    assert jit.entry_point(kernel, (np.zeros(2), 1.0, np.zeros(1, np.int64))) is direct
+    as_int32 = jit.entry_point(kernel, (values, 2.0, rows.astype(np.int32)))
+    assert as_int32 is not direct and as_int32(values, 2.0, rows.astype(np.int32)) == 12.0
+    assert jit.entry_point(_weighted_sum, (values, 2.0, rows)) is _weighted_sum  # not numba's: as it is

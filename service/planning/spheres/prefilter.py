@@ -9,6 +9,7 @@ built once per factory (disk-cached); attached objects' trees per scene (memory-
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +26,7 @@ from .checker import (
     SphereChecker,
     allowed_masks,
 )
+from .jit import entry_point
 from .kinematics import dof_from_pinocchio_q
 from .obstacles import Obstacle, UnsupportedObstacle, obstacle_from_coal
 from .pair_tables import PairTable, build_pair_tables
@@ -59,9 +61,9 @@ class SphereHit:
 class SpherePrefilter:
     """``certainly_free(q_full[N, nq]) -> bool[N]`` plus the faster edge and path scans.
 
-    ``first_polyline_hit`` / ``first_state_hit`` let the core confirm hits one state at a
-    time with the exact check, on just the pairs that hit (``scans`` is False when states
-    need a conversion -- continuous joints -- and then only ``certainly_free`` is offered).
+    The scans stop at states the spheres cannot clear, so the core can confirm them with the
+    exact check, on just the pairs that hit (``scans`` is False when states need a conversion
+    -- continuous joints -- and then only ``certainly_free`` is offered).
     """
 
     def __init__(self, checker: SphereChecker, body_geometry: np.ndarray, obstacle_geometry: np.ndarray,
@@ -100,25 +102,13 @@ class SpherePrefilter:
         cpairs = np.array(self.geometry_pairs(contained), np.int64).reshape(-1, 2) if len(contained) else _NO_PAIRS
         return SphereHit(q, ids, cpairs, complete, False, next_position)
 
-    def first_polyline_hit(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool,
-                           start: int = 0) -> SphereHit | None:
-        """Scans the polyline through ``rows_q[m, nq]`` (order and step as
-        :meth:`SphereChecker.scan`) from position ``start``; None when the rest is certainly free."""
-        c = self.checker
-        w = np.ascontiguousarray(rows_q, np.float64)
-        nxt, n_states, n_rows, _total = flat.scan_polyline_flat(
-            *c._flat, w, float(max_step_rad), include_first, start, 1, UNTIL_CERTAIN, self._hit_q, c._hits, c._position1,
-            c._row_state)
-        if n_states == 0:
-            return None
-        return self._hit(self._hit_q[0].copy(), c._hits[:n_rows], int(nxt))
-
     def polyline_hits(self, rows_q: np.ndarray, max_step_rad: float, include_first: bool, start: int,
                       max_hits: int) -> tuple[list[SphereHit], int]:
-        """Like :meth:`first_polyline_hit`, but up to ``max_hits`` hit states from one scan, in
-        checking order, and the position after the last one (the polyline's end when fewer
-        were found). For polylines expected free (a timed path), where most hits are near
-        misses the exact check clears: one compiled call instead of one per hit."""
+        """Scans the polyline through ``rows_q[m, nq]`` (order and step as :meth:`SphereChecker.scan`)
+        from position ``start``: up to ``max_hits`` hit states, in checking order, and the
+        position after the last one (the polyline's end when fewer were found). For polylines
+        expected free (a timed path), where most hits are near misses the exact check clears:
+        one compiled call instead of one per hit."""
         c = self.checker
         w = np.ascontiguousarray(rows_q, np.float64)
         hit_q = np.empty((max_hits, c.nv))
@@ -131,13 +121,43 @@ class SpherePrefilter:
         return [self._hit(hit_q[k].copy(), rows[owner == k], int(positions[k]) + 1, complete)
                 for k in range(n_states)], int(nxt)
 
-    def state_hit(self, q_full: np.ndarray) -> SphereHit | None:
-        """The hit of one state ``q_full[nq]`` (float64, contiguous), None when certainly free."""
+    def bound_state_hit(self, row: np.ndarray) -> Callable[[], SphereHit | None]:
+        """The hit of whatever state ``row`` (float64[nq], contiguous, the caller's buffer) holds
+        when called (None when certainly free), with the kernel and its arguments bound once:
+        the planner's callbacks write each state into ``row`` and call this (~100 times per plan)."""
         c = self.checker
-        n = flat.state_hits_flat(*c._flat, q_full, c._hits, c._flag1, c._row_state)
-        if n < 0:
-            return CERTAIN_STATE
-        return self._hit(q_full.copy(), c._hits[:n], 1) if n else None
+        args = (*c._flat, row, c._hits, c._flag1, c._row_state)
+        kernel = entry_point(flat.state_hits_flat, args)
+        hits, hit = c._hits, self._hit
+
+        def state_hit() -> SphereHit | None:
+            n = kernel(*args)
+            if n == 0:
+                return None
+            return CERTAIN_STATE if n < 0 else hit(row.copy(), hits[:n], 1)
+
+        return state_hit
+
+    def bound_edge_hit(self, rows: np.ndarray) -> Callable[[float, int], SphereHit | None]:
+        """``(step_rad, start) ->`` the first hit, from position ``start``, on the motion from
+        ``rows[0]`` (excluded) to ``rows[1]`` (float64[2, nq], the caller's buffer), bound like
+        :meth:`bound_state_hit`; None when the rest is certainly free. A hit that proves
+        contact comes back as :data:`CERTAIN_STATE`, without its state."""
+        c = self.checker
+        head, hit_q, hits, tail = c._flat, self._hit_q, c._hits, (c._position1, c._row_state)
+        kernel = entry_point(flat.scan_polyline_flat, (*head, rows, 0.0, False, 0, 1, UNTIL_CERTAIN, hit_q, hits, *tail))
+        hit = self._hit
+
+        def edge_hit(step_rad: float, start: int) -> SphereHit | None:
+            nxt, n_states, n_rows, _total = kernel(*head, rows, step_rad, False, start, 1, UNTIL_CERTAIN, hit_q, hits,
+                                                   *tail)
+            if n_states == 0:
+                return None
+            if hits[n_rows - 1, 0] == HIT_CERTAIN:  # UNTIL_CERTAIN: a certain row is its state's last
+                return CERTAIN_STATE
+            return hit(hit_q[0].copy(), hits[:n_rows], nxt)
+
+        return edge_hit
 
     def first_state_hit(self, q_full: np.ndarray, start: int = 0) -> SphereHit | None:
         """The first of the states ``q_full[start:]`` (independent, no interpolation) whose
@@ -173,8 +193,8 @@ class SpherePrefilter:
 
 _NO_PAIRS = np.zeros((0, 2), np.int64)
 CERTAIN_STATE = SphereHit(np.zeros(0), [], _NO_PAIRS, True, True, 1)
-"""What :meth:`SpherePrefilter.state_hit` returns for a state that certainly collides: the
-verdict alone (its ``q`` is empty), since nothing is left to check there."""
+"""What the bound scans return for a state that certainly collides: the verdict alone (its
+``q`` is empty), since nothing is left to check there."""
 _FEW_ROWS = 8
 """Up to this many hit rows are turned into pair ids in plain Python (most hits have 1-3)."""
 
