@@ -5,17 +5,19 @@ and straight motions (through a Python ``ob.MotionValidator``, so OMPL's own L2 
 never used), by copying each OMPL state into the checker's :class:`~.checker.RowChecks` rows.
 
 Reproducibility: OMPL draws every RNG's seed from one process-wide seed generator. Calling
-``ompl.util.RNG.setSeed(seed)`` before building a fresh space and planner re-seeds
-that generator (OMPL logs an error that it "already started", which is silenced here because
-the fresh objects *are* seeded from it), so the same seed and problem give the same path in a
-fresh or a reused core. Planners whose result depends on wall-clock time (PRM grows its
-roadmap in a thread; RRTstar, BITstar and other anytime planners refine until the budget ends)
-are only reproducible as far as timing allows.
+``ompl.util.RNG.setSeed(seed)`` before building a fresh planner re-seeds that generator (OMPL
+logs an error that it "already started", which is silenced here because the fresh objects
+*are* seeded from it), so the same seed and problem give the same path in a fresh or a reused
+core. The state space and its SpaceInformation are kept per checker, set up under a fixed
+seed. Planners whose result depends on wall-clock time (PRM grows its roadmap in a thread;
+RRTstar, BITstar and other anytime planners refine until the budget ends) are only
+reproducible as far as timing allows.
 """
 
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
@@ -32,6 +34,8 @@ DEFAULT_RANGE_RAD = 0.5
 """Extension step of the tree planners (OMPL's default is ~2.7 here). On all 300 MBM Panda
 problems at 1 s: 0.5 solves 300 (total p95 67 ms), 1.0 solves 298 (p95 106 ms) for a median
 only ~0.8 ms lower; narrow shelves need the short steps."""
+SPACE_SEED = 1
+"""OMPL's seed while a state space is set up (see :func:`_space_information`)."""
 ANYTIME_PLANNERS = ("RRTstar", "PRMstar", "BITstar", "AORRTC", "PRM", "LazyPRM")
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
@@ -96,27 +100,14 @@ class PlanResult:
 
 
 class OmplProblem:
-    """Fresh OMPL objects for one plan (cheap; keeps every RNG seeded from this plan's seed)."""
+    """OMPL objects for one plan: a fresh planner and problem on the checker's space, with
+    every RNG seeded from this plan's seed."""
 
     def __init__(self, checker: Checker, seed: int) -> None:
+        self.space, self.si = _space_information(checker)
         seed_ompl(seed)
-        g = checker.group
-        self.dof = g.dof
+        self.dof = checker.group.dof
         self.checker = checker
-        space = ob.RealVectorStateSpace(g.dof)
-        bounds = ob.RealVectorBounds(g.dof)
-        for i in range(g.dof):
-            bounds.setLow(i, float(g.lower[i]))
-            bounds.setHigh(i, float(g.upper[i]))
-        space.setBounds(bounds)
-        self.space = space
-        si = ob.SpaceInformation(space)
-        is_valid, check_motion = ompl_callbacks(row_checks_of(checker))
-        si.setStateValidityChecker(is_valid)
-        self._validator = _EdgeValidator(si, check_motion)  # OMPL keeps a raw pointer: hold it here
-        si.setMotionValidator(self._validator)
-        si.setup()
-        self.si = si
 
     def _state(self, q: np.ndarray) -> ob.State:
         s = self.si.allocState()
@@ -157,6 +148,38 @@ class OmplProblem:
         if np.max(np.abs(end - path[-1])) < 1e-6:
             path[-1] = end
         return PlanResult(path, "exact", plan_s)
+
+
+def _space_information(checker: Checker) -> tuple[ob.StateSpace, ob.SpaceInformation]:
+    """The group's state space and its SpaceInformation with the checker's callbacks, built
+    once per checker (~0.1 ms of a plan; the core keeps a scene's checker for its later plans).
+
+    Setting the space up draws a random linear projection (for the planners that use one,
+    such as KPIECE1) from OMPL's seed generator: it is seeded with a constant first, so the
+    projection is the same whichever plan built the space, and a plan's own seed, set after
+    this, decides everything else."""
+    found = _spaces.get(checker)
+    if found is None:
+        seed_ompl(SPACE_SEED)
+        g = checker.group
+        space = ob.RealVectorStateSpace(g.dof)
+        bounds = ob.RealVectorBounds(g.dof)
+        for i in range(g.dof):
+            bounds.setLow(i, float(g.lower[i]))
+            bounds.setHigh(i, float(g.upper[i]))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        is_valid, check_motion = ompl_callbacks(row_checks_of(checker))
+        si.setStateValidityChecker(is_valid)
+        validator = _EdgeValidator(si, check_motion)
+        si.setMotionValidator(validator)
+        si.setup()
+        found = _spaces[checker] = (space, si, validator)  # OMPL keeps a raw pointer to the validator
+    return found[0], found[1]
+
+
+_spaces: weakref.WeakKeyDictionary[Checker, tuple[ob.StateSpace, ob.SpaceInformation, _EdgeValidator]] = \
+    weakref.WeakKeyDictionary()
 
 
 def make_planner(planner_id: str, si: ob.SpaceInformation) -> ob.Planner:

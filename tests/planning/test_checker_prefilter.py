@@ -163,8 +163,8 @@ def test_ompl_callbacks_of_a_constrained_checker_keep_its_own_test(mbm_panda, mb
 
 
 def test_a_checker_the_planner_used_is_freed_by_reference_count_alone(mbm_panda, mbm_problems):
-    # The core frees retired scenes after each reply by dropping them; its checker and the
-    # callbacks bound to it must go then, not at some later GC pass.
+    # The core frees retired scenes after each reply by dropping them; its checker, the callbacks
+    # bound to it and the OMPL space kept for it must go then, not at some later GC pass.
     import gc
     import weakref
 
@@ -180,8 +180,8 @@ def test_a_checker_the_planner_used_is_freed_by_reference_count_alone(mbm_panda,
         assert checker.state_valid(start) and not checker.motion_valid(start, goal)
         with checker.tentative_motions(0.04):
             assert planner.OmplProblem(checker, seed=2).plan(start, [goal], "RRTConnect", 1.0).path is not None
-        alive = weakref.ref(checker)
+        alive, spaces = weakref.ref(checker), len(planner._spaces)
         del checker
-        assert alive() is None
+        assert alive() is None and len(planner._spaces) == spaces - 1
     finally:
         gc.enable()
