@@ -37,11 +37,12 @@ def shortcut(checker: MotionChecker, path: np.ndarray, deadline: float, budget_r
     i = 0
     while i < n - 1:
         j = n - 1
+        reach = np.abs(path - path[i]).max(axis=1).tolist()  # one numpy call per kept waypoint, not per try
         while j > i + 1:
             if spent >= budget_rad or time.perf_counter() > deadline:
                 j = i + 1
                 break
-            spent += float(np.max(np.abs(path[j] - path[i])))
+            spent += reach[j]
             if checker.motion_valid(path[i], path[j]):
                 break
             j -= 1
