@@ -17,7 +17,8 @@ A planner may ask for coarser, tentative motion checks (:meth:`Checker.tentative
 ``path_valid`` and the gate always check at MAX_JOINT_STEP_RAD, so the guarantee is unchanged.
 
 The narrow interface (``state_valid``, ``motion_valid``, ``first_collision``, ``path_valid``)
-is all the planner, the IK and the gate see. A conservative prefilter (e.g. a sphere tree
+is all the planner, the IK and the gate see; OMPL's callbacks reach the same two checks through
+:class:`RowChecks` (rows they write states into, for speed). A conservative prefilter (e.g. a sphere tree
 that can prove states free faster than meshes) plugs in through :class:`Prefilter`: states it
 proves free skip the mesh check; everything else is still decided by the meshes. A
 :class:`ScanningPrefilter` goes further: it walks whole edges and polylines itself (one
