@@ -137,7 +137,8 @@ def edge_states(qa: np.ndarray, qb: np.ndarray, max_step: float = MAX_JOINT_STEP
 @dataclass(frozen=True, slots=True)
 class RowChecks:
     """:meth:`Checker.row_checks`: write a state's group values into ``state_row[columns]``
-    (or a motion's ends into ``edge_rows[0 | 1, columns]``), then call the check."""
+    (or a motion's ends into ``edge_rows[0 | 1, columns]``), then call the check. The checks
+    hold their checker weakly: they raise ``ReferenceError`` once it is gone."""
 
     state_row: np.ndarray
     """float64[nq]: a full state; its columns outside the group hold ``q_fixed``."""
