@@ -197,7 +197,7 @@ class Checker:
     @q_fixed.setter
     def q_fixed(self, q: np.ndarray) -> None:
         self._q_fixed = np.array(q, dtype=float)
-        if getattr(self, "_state_row", None) is None or self._state_row.shape != self._q_fixed.shape:
+        if getattr(self, "_state_row", None) is None:
             self._edge_rows = np.stack([self._q_fixed, self._q_fixed])
             self._state_row = self._q_fixed.copy()
         else:  # in place: the callbacks of :meth:`row_checks` hold these buffers

@@ -111,10 +111,9 @@ class OmplProblem:
     every RNG seeded from this plan's seed."""
 
     def __init__(self, checker: Checker, seed: int) -> None:
-        self.space, self.si = _space_information(checker)
+        self.si = _space_information(checker)
         seed_ompl(seed)
         self.dof = checker.group.dof
-        self.checker = checker
 
     def _state(self, q: np.ndarray) -> ob.State:
         s = self.si.allocState()
@@ -157,8 +156,8 @@ class OmplProblem:
         return PlanResult(path, "exact", plan_s)
 
 
-def _space_information(checker: Checker) -> tuple[ob.StateSpace, ob.SpaceInformation]:
-    """The group's state space and its SpaceInformation with the checker's callbacks, built
+def _space_information(checker: Checker) -> ob.SpaceInformation:
+    """The SpaceInformation of the group's state space with the checker's callbacks, built
     once per checker (~0.1 ms of a plan; the core keeps a scene's checker for its later plans).
 
     Setting the space up draws a random linear projection (for the planners that use one,
@@ -181,8 +180,8 @@ def _space_information(checker: Checker) -> tuple[ob.StateSpace, ob.SpaceInforma
         validator = _EdgeValidator(si, check_motion)
         si.setMotionValidator(validator)
         si.setup()
-        found = _spaces[checker] = (space, si, validator)  # OMPL keeps a raw pointer to the validator
-    return found[0], found[1]
+        found = _spaces[checker] = (space, si, validator)  # OMPL keeps raw pointers: hold them here
+    return found[1]
 
 
 _spaces: weakref.WeakKeyDictionary[Checker, tuple[ob.StateSpace, ob.SpaceInformation, _EdgeValidator]] = \

@@ -36,6 +36,8 @@ from .tree import TreeParams
 
 LAYOUTS_KEPT = 16
 """Scene layouts kept per factory (least recently used dropped first)."""
+ROBOT_PARTS_KEPT = 8
+"""Packed robot parts (one per set of moving bodies and self pairs) kept per factory, likewise."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -214,7 +216,7 @@ class SpherePrefilterFactory:
         """Grid step of the self-pair distance tables (None: no tables, spheres only)."""
         self._robot_bodies: dict[tuple[int, str], tuple[BodyTree, Hull]] = {}
         self._tables: dict[tuple[tuple[int, int], ...], list[PairTable]] = {}
-        self._robot_parts: dict[tuple, tuple[Any, tuple[np.ndarray, ...]]] = {}
+        self._robot_parts: LruCache[tuple, tuple[Any, tuple[np.ndarray, ...]]] = LruCache(ROBOT_PARTS_KEPT)
         self._layouts: LruCache[tuple, _Layout] = LruCache(LAYOUTS_KEPT)
         self.last_error: str | None = None
         """Why the last call returned None."""
@@ -322,9 +324,8 @@ class SpherePrefilterFactory:
                 robot = pack_bodies(model, [objects[g] for g in ids], ids, trees, self.params, hulls)
                 tables = self._pair_tables(model, geometry, n_meshes, [tuple(p) for p in pairs.tolist()])
                 part = SphereChecker(robot, self_pairs, [], [], tables).robot_part
-                robot_part = self._robot_parts[key] = (robot, part)
-                while len(self._robot_parts) > 8:
-                    self._robot_parts.pop(next(iter(self._robot_parts)))
+                robot_part = (robot, part)
+                self._robot_parts.put(key, robot_part)
         return _Layout(bodies, obstacle_ids, self_pairs, allowed, robot_part,
                        _pair_table(ngeoms, pairs, bodies, obstacle_ids),
                        None if robot_part is None else allowed_masks(len(obstacle_ids), robot_part[0].n_bodies, allowed))
