@@ -3,7 +3,8 @@
 A numba call unboxes every argument: with ~35 arrays (robot, obstacles, tables) that cost
 ~18 us per call, more than checking a state. So the Python side packs all of them into one
 float64, one int64 and one uint8 buffer plus a layout table, and the compiled entry points
-rebuild the namedtuples from views (free inside numba): a call then costs a few us. There are
+rebuild the namedtuples from views built in place (:func:`_view_intrinsic`): a call with
+nothing to check then costs ~0.6 us, 0.3 of it numba's unboxing of the arguments. There are
 two such sets: the robot part (trees, distance tables, self pairs, the kernels' work buffers;
 ~2 MB, packed once per set of moving bodies and reused across scenes) and the scene part
 (obstacles, allowed pairs, the per-call owner stamps).
@@ -12,6 +13,7 @@ two such sets: the robot part (trees, distance tables, self pairs, the kernels' 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -63,25 +65,71 @@ def table_arrays(t: PackedTables) -> list[np.ndarray]:
     return list(t)
 
 
-@nb.njit(cache=True, inline="always")
-def _n(layout, k):
-    return layout[k, 2] * layout[k, 3] * layout[k, 4]
+def _view_intrinsic(ndim: int) -> Any:
+    """``view(buf, offset, dims)``: ``buf[offset:]`` (1-D, C-contiguous) as a C-contiguous array
+    of shape ``dims``, built in place. numba's own slicing and reshape (a C helper call per
+    reshape) made rebuilding the ~45 views cost ~1.1 us of every kernel call, more than a
+    state's check; this costs a few instructions each. No reference is taken: the views live
+    inside one call, whose caller holds ``buf``. Offsets and shapes come from :func:`pack`,
+    which lays them out within the buffers."""
+
+    @intrinsic
+    def view(typingctx: Any, buf: Any, offset: Any, dims: Any) -> Any:
+        if not (isinstance(buf, types.Array) and buf.ndim == 1 and buf.layout == "C"):
+            return None
+        result = types.Array(buf.dtype, ndim, "C")
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            source, start, shape_tuple = args
+            data = make_array(signature.args[0])(context, builder, source).data
+            out = make_array(result)(context, builder)
+            itemsize = context.get_constant(types.intp, context.get_abi_sizeof(context.get_data_type(buf.dtype)))
+            shape = cgutils.unpack_tuple(builder, shape_tuple, ndim)
+            strides = [itemsize]
+            for d in reversed(shape[1:]):
+                strides.insert(0, builder.mul(strides[0], d))
+            populate_array(out, data=builder.gep(data, [start]), shape=cgutils.pack_array(builder, shape),
+                           strides=cgutils.pack_array(builder, strides), itemsize=itemsize, meminfo=None)
+            return out._getvalue()
+
+        return result(buf, offset, dims), codegen
+
+    return view
 
 
-@nb.njit(cache=True, inline="always")
-def _v1(buf, layout, k):
-    o = layout[k, 1]
-    return buf[o : o + _n(layout, k)]
+try:  # numba's lowering internals: a numba without them gets the slower slices and reshapes
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array, populate_array
 
+    _view1, _view2, _view3 = _view_intrinsic(1), _view_intrinsic(2), _view_intrinsic(3)
 
-@nb.njit(cache=True, inline="always")
-def _v2(buf, layout, k):
-    return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3]))
+    @nb.njit(cache=True, inline="always")
+    def _v1(buf, layout, k):
+        return _view1(buf, layout[k, 1], (layout[k, 2] * layout[k, 3] * layout[k, 4],))
 
+    @nb.njit(cache=True, inline="always")
+    def _v2(buf, layout, k):
+        return _view2(buf, layout[k, 1], (layout[k, 2], layout[k, 3]))
 
-@nb.njit(cache=True, inline="always")
-def _v3(buf, layout, k):
-    return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3], layout[k, 4]))
+    @nb.njit(cache=True, inline="always")
+    def _v3(buf, layout, k):
+        return _view3(buf, layout[k, 1], (layout[k, 2], layout[k, 3], layout[k, 4]))
+
+except ImportError:
+
+    @nb.njit(cache=True, inline="always")
+    def _v1(buf, layout, k):
+        o = layout[k, 1]
+        return buf[o : o + layout[k, 2] * layout[k, 3] * layout[k, 4]]
+
+    @nb.njit(cache=True, inline="always")
+    def _v2(buf, layout, k):
+        return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3]))
+
+    @nb.njit(cache=True, inline="always")
+    def _v3(buf, layout, k):
+        return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3], layout[k, 4]))
 
 
 @nb.njit(inline="always", **HOT)
