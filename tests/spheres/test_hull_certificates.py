@@ -15,6 +15,7 @@ import pinocchio as pin
 from sphere_reference import Robot, coal_shape, with_hulls
 from test_conservative import random_obstacles
 
+from plansidecar.service.planning.checker import EXACT_MARGIN_M
 from plansidecar.service.planning.spheres import (
     HIT_CERTAIN,
     Obstacle,
@@ -52,9 +53,11 @@ def test_dropped_pairs_are_apart_and_certain_contacts_are_contacts(mbm_panda: Ro
                 assert result.min_distance > HULL_MARGIN_M - 1e-9, (s, tuple(q), a, b)
                 dropped += 1
             for _, a, b in (r for r in rows if r[0] == HIT_CERTAIN):
-                result = coal.CollisionResult()
-                assert coal.collide(hulls[a], placed[a], shapes[b], poses[b], coal.CollisionRequest(), result), \
-                    (s, tuple(q), a, b)
+                # contact as the checker means it: closer than its exact margin (GJK may prove
+                # a hull within 1e-5 m of a solid, a vertex inside one proves overlap)
+                result = coal.DistanceResult()
+                coal.distance(hulls[a], placed[a], shapes[b], poses[b], coal.DistanceRequest(), result)
+                assert result.min_distance < EXACT_MARGIN_M, (s, tuple(q), a, b, result.min_distance)
                 certain += 1
     print(f"\n{dropped} sphere-hit pairs dropped by a separating plane, {certain} certain contacts")
     assert dropped > 50 and certain > 50  # both certificates really ran
@@ -118,7 +121,9 @@ def test_a_planner_check_stops_at_a_certain_contact_and_otherwise_reports_every_
     rng = np.random.default_rng(11)
     stopped = full = 0
     for s in range(8):
-        obstacles = [o for o in random_obstacles(rng, 12) if o.kind in ("box", "cylinder")]
+        # every kind: spheres, capsules and cones get no hull test, so their rows stay undecided
+        # (GJK decides nearly every box and cylinder the spheres meet)
+        obstacles = random_obstacles(rng, 12)
         checker = SphereChecker(spheres, [], obstacles)
         hits = np.zeros_like(checker._hits)
         for q in robot.random_states(100, 70 + s):
@@ -137,4 +142,4 @@ def test_a_planner_check_stops_at_a_certain_contact_and_otherwise_reports_every_
                 full += n > 0
             one = flat.state_hits_flat(*checker._flat, q, checker._hits, checker._flag1, checker._row_state)
             assert one == (-1 if len(certain) else len(every_rows))
-    assert stopped > 10 and full > 5  # both cases really ran (30 and 11 with these seeds)
+    assert stopped > 10 and full > 5  # both cases really ran

@@ -10,13 +10,16 @@ per edge (a Python -> numba call costs ~4.5 us, one MBM Panda state ~1 us). Hits
   containment grid (the obstacle may sit inside the body, untouched by its surface).
 - HIT_SELF_INSIDE (3, body_a, body_b): a point of one body lies in the other's grid.
 - HIT_CERTAIN   (4, body, obstacle): not a "maybe": a vertex of the body's convex hull lies
-  inside the obstacle, which is exactly the world object's solid (no exact check needed).
+  inside the obstacle, or GJK finds the hull within 1e-5 m of it, and the obstacle is exactly
+  the world object's solid (no exact check needed).
 
 A body with a convex hull (``hull_count`` > 0: the link hulls checked against the world, boxes)
 gets one more test where its spheres meet a box or cylinder: a separating plane more than
 ``HULL_MARGIN_M`` from both solids proves the pair apart (no row), a hull vertex inside the
-solid proves contact (HIT_CERTAIN). Near-misses were most sphere hits on MBM Panda problems,
-each costing a return to Python and a coal call.
+solid proves contact (HIT_CERTAIN). The planes tried are the solid's axes and the hull's faces,
+then the directions GJK finds (two edges are often the closest features). Near-misses were
+most sphere hits on MBM Panda problems, each costing a return to Python and a coal call
+(~11-15 us); GJK decides 99 % of those that reach it.
 """
 
 from __future__ import annotations
@@ -43,6 +46,14 @@ HULL_MARGIN_M = 1e-4
 (the sphere trees' margin; far above rounding, and above the exact check's 5e-5 m)."""
 _INSIDE_M = 1e-5
 """A hull vertex proves contact only this deep inside the solid (well past GJK's 1e-6 m)."""
+_TOUCH_M = 1e-5
+"""GJK proves contact when it finds a hull point and a solid point this close (the exact check
+counts anything closer than 5e-5 m as contact)."""
+_GJK_ITERATIONS = 24
+"""Support points GJK may add before it leaves a hull-solid pair undecided (to the exact check):
+6 at the median, 10 at p99, on the MBM Panda's near misses."""
+GJK_ROWS = 12
+"""Rows of the (n, 3) work buffer :func:`_gjk_verdict` uses (see :func:`scratch_arrays`)."""
 _STACK = 512
 _CHUNK = 64
 """States a polyline scan hands to :func:`check_run` at a time (the scan stops at a hit)."""
@@ -236,10 +247,155 @@ def _primitive_extent(kind, h, r, n0, n1, n2):
 
 
 @nb.njit(inline="always", **_HOT)
-def _hull_vs_primitive(rb, ob, b, rot, pos, k):
+def _support(rb, b, work, cylinder, h0, h1, hz, r, w0, w1, w2):
+    """The point of (hull - solid) farthest along w, in the solid's frame: the hull vertex
+    farthest along w (``work[0:3]`` = M, ``work[3]`` = d: a vertex v sits at M v + d) minus
+    the solid's point farthest along -w (a box of half sizes (h0, h1, hz) or a cylinder of
+    radius r and half height hz along z, centred)."""
+    u0 = work[0, 0] * w0 + work[1, 0] * w1 + work[2, 0] * w2
+    u1 = work[0, 1] * w0 + work[1, 1] * w1 + work[2, 1] * w2
+    u2 = work[0, 2] * w0 + work[1, 2] * w1 + work[2, 2] * w2
+    first = rb.hull_first[b]
+    best, at = -np.inf, first
+    for v in range(first, first + rb.hull_count[b]):
+        t = u0 * rb.hull_vertex[v, 0] + u1 * rb.hull_vertex[v, 1] + u2 * rb.hull_vertex[v, 2]
+        if t > best:
+            best, at = t, v
+    x, y, z = rb.hull_vertex[at, 0], rb.hull_vertex[at, 1], rb.hull_vertex[at, 2]
+    a0 = work[0, 0] * x + work[0, 1] * y + work[0, 2] * z + work[3, 0]
+    a1 = work[1, 0] * x + work[1, 1] * y + work[1, 2] * z + work[3, 1]
+    a2 = work[2, 0] * x + work[2, 1] * y + work[2, 2] * z + work[3, 2]
+    if cylinder:
+        nxy = np.sqrt(w0 * w0 + w1 * w1)
+        b0 = -r * w0 / nxy if nxy > 0.0 else 0.0
+        b1 = -r * w1 / nxy if nxy > 0.0 else 0.0
+    else:
+        b0 = -h0 if w0 > 0.0 else h0
+        b1 = -h1 if w1 > 0.0 else h1
+    b2 = -hz if w2 > 0.0 else hz
+    return a0 - b0, a1 - b1, a2 - b2
+
+
+@nb.njit(inline="always", **_HOT)
+def _nearest_on_simplex(work, n):
+    """The point nearest the origin in the hull of the n simplex points ``work[4:4 + n]``
+    (the newest last, so only faces holding it are tried: GJK's invariant); keeps just that
+    face's points (in order) and returns (x0, x1, x2, their count). The point is a convex
+    combination of the simplex points (weights >= 0, summing to 1): a point of the Minkowski
+    difference. Faces too flat to solve are skipped (a lone point always qualifies)."""
+    best = np.inf
+    best_mask = 1 << (n - 1)
+    x0 = x1 = x2 = 0.0
+    for mask in range(1, 1 << n):
+        if not mask & (1 << (n - 1)):
+            continue
+        k = 0  # the face's points to rows 8.., then rows 9.. become its edges from row 8
+        for j in range(n):
+            if mask & (1 << j):
+                for a in range(3):
+                    work[8 + k, a] = work[4 + j, a]
+                k += 1
+        q0, q1, q2 = work[8, 0], work[8, 1], work[8, 2]
+        if k == 1:
+            y0, y1, y2 = q0, q1, q2
+        else:
+            e = work[9:12]
+            for j in range(k - 1):
+                for a in range(3):
+                    e[j, a] -= work[8, a]
+            g00 = e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2]
+            c0 = -(e[0, 0] * q0 + e[0, 1] * q1 + e[0, 2] * q2)
+            if k == 2:
+                if not g00 > 1e-24:
+                    continue
+                m0, m1, m2 = c0 / g00, 0.0, 0.0
+            else:
+                g01 = e[0, 0] * e[1, 0] + e[0, 1] * e[1, 1] + e[0, 2] * e[1, 2]
+                g11 = e[1, 0] * e[1, 0] + e[1, 1] * e[1, 1] + e[1, 2] * e[1, 2]
+                c1 = -(e[1, 0] * q0 + e[1, 1] * q1 + e[1, 2] * q2)
+                if k == 3:
+                    det = g00 * g11 - g01 * g01
+                    if not det > 1e-12 * g00 * g11:
+                        continue
+                    m0, m1, m2 = (c0 * g11 - c1 * g01) / det, (g00 * c1 - g01 * c0) / det, 0.0
+                else:
+                    g02 = e[0, 0] * e[2, 0] + e[0, 1] * e[2, 1] + e[0, 2] * e[2, 2]
+                    g12 = e[1, 0] * e[2, 0] + e[1, 1] * e[2, 1] + e[1, 2] * e[2, 2]
+                    g22 = e[2, 0] * e[2, 0] + e[2, 1] * e[2, 1] + e[2, 2] * e[2, 2]
+                    c2 = -(e[2, 0] * q0 + e[2, 1] * q1 + e[2, 2] * q2)
+                    k00, k01, k02 = g11 * g22 - g12 * g12, g02 * g12 - g01 * g22, g01 * g12 - g02 * g11
+                    det = g00 * k00 + g01 * k01 + g02 * k02
+                    if not det > 1e-12 * g00 * g11 * g22:
+                        continue
+                    k11, k12, k22 = g00 * g22 - g02 * g02, g01 * g02 - g00 * g12, g00 * g11 - g01 * g01
+                    m0 = (k00 * c0 + k01 * c1 + k02 * c2) / det
+                    m1 = (k01 * c0 + k11 * c1 + k12 * c2) / det
+                    m2 = (k02 * c0 + k12 * c1 + k22 * c2) / det
+            if m0 < 0.0 or m1 < 0.0 or m2 < 0.0 or m0 + m1 + m2 > 1.0:
+                continue  # the nearest point of this face's plane lies outside the face
+            y0 = q0 + m0 * e[0, 0]
+            y1 = q1 + m0 * e[0, 1]
+            y2 = q2 + m0 * e[0, 2]
+            if k >= 3:
+                y0 += m1 * e[1, 0]
+                y1 += m1 * e[1, 1]
+                y2 += m1 * e[1, 2]
+            if k == 4:
+                y0 += m2 * e[2, 0]
+                y1 += m2 * e[2, 1]
+                y2 += m2 * e[2, 2]
+        d = y0 * y0 + y1 * y1 + y2 * y2
+        if d < best:
+            best, best_mask, x0, x1, x2 = d, mask, y0, y1, y2
+    k = 0
+    for j in range(n):
+        if best_mask & (1 << j):
+            for a in range(3):
+                work[4 + k, a] = work[4 + j, a]
+            k += 1
+    return x0, x1, x2, k
+
+
+@nb.njit(inline="always", **_HOT)
+def _gjk_verdict(rb, b, work, cylinder, h0, h1, hz, r, exact):
+    """GJK on a link hull and a box or cylinder (``work[0:4]`` holds the hull's placement in
+    the solid's frame, see :func:`_support`): 0 when it finds a direction along which the two
+    lie more than HULL_MARGIN_M apart, 2 when it finds a hull point within _TOUCH_M of the
+    solid and the solid is exactly its world object (``exact``), else 1 (undecided).
+
+    Neither verdict rests on GJK converging: "apart" is the support functions' own bound
+    (every point of hull - solid lies at least that far along the direction, computed from
+    the hull's vertices and the solid's exact shape), and "touching" is a convex combination
+    of such points. GJK only finds the direction or the point fast."""
+    w0, w1, w2 = work[3, 0], work[3, 1], work[3, 2]  # solid centre -> hull origin
+    if w0 == 0.0 and w1 == 0.0 and w2 == 0.0:
+        w0 = 1.0
+    p = _support(rb, b, work, cylinder, h0, h1, hz, r, -w0, -w1, -w2)
+    work[4, 0], work[4, 1], work[4, 2] = p[0], p[1], p[2]
+    n = 1
+    for _ in range(_GJK_ITERATIONS):
+        x0, x1, x2, n = _nearest_on_simplex(work, n)
+        norm2 = x0 * x0 + x1 * x1 + x2 * x2
+        if norm2 <= _TOUCH_M * _TOUCH_M:
+            return 2 if exact else 1
+        p = _support(rb, b, work, cylinder, h0, h1, hz, r, -x0, -x1, -x2)
+        norm = np.sqrt(norm2)
+        gap = (x0 * p[0] + x1 * p[1] + x2 * p[2]) / norm  # every point of hull - solid lies this far along x
+        if gap > HULL_MARGIN_M:
+            return 0
+        if norm - gap <= 1e-12 or n == 4:
+            return 1  # no progress left (or a full simplex that rounding kept from shrinking)
+        work[4 + n, 0], work[4 + n, 1], work[4 + n, 2] = p[0], p[1], p[2]
+        n += 1
+    return 1
+
+
+@nb.njit(inline="always", **_HOT)
+def _hull_vs_primitive(rb, ob, b, rot, pos, k, work):
     """0 when a plane separates body b's hull from box or cylinder k by HULL_MARGIN_M (tried:
-    the primitive's axes, then the hull's face normals); 2 when a hull vertex is inside k and
-    k is exactly its world object's shape; 1 otherwise (undecided: the exact check decides)."""
+    the primitive's axes, the hull's face normals, then GJK's directions); 2 when a hull vertex
+    is inside k, or GJK finds the two touching, and k is exactly its world object's shape;
+    1 otherwise (undecided: the exact check decides). ``work``: GJK_ROWS x 3 scratch."""
     kind = ob.kind[k]
     if kind != BOX and kind != CYLINDER:
         return 1
@@ -296,7 +452,12 @@ def _hull_vs_primitive(rb, ob, b, rot, pos, k):
         # along n the hull lies below plane[3] + n.d, the primitive above -extent
         if -_primitive_extent(kind, h, r, n0, n1, n2) - (rb.face_plane[f, 3] + n0 * d0 + n1 * d1 + n2 * d2) > g:
             return 0
-    return 1
+    # No face or primitive axis separates them (the closest features are often two edges): GJK
+    work[0, 0], work[0, 1], work[0, 2], work[3, 0] = m00, m01, m02, d0
+    work[1, 0], work[1, 1], work[1, 2], work[3, 1] = m10, m11, m12, d1
+    work[2, 0], work[2, 1], work[2, 2], work[3, 2] = m20, m21, m22, d2
+    hx, hy = (r, r) if kind == CYLINDER else (h[0], h[1])
+    return _gjk_verdict(rb, b, work, kind == CYLINDER, hx, hy, hz, r, ob.exact[k])
 
 
 @nb.njit(inline="always", **_HOT)
@@ -328,6 +489,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
     c = stacks_c[0]
     c2 = stacks_c[1]
     roots = stacks_c[2:]
+    gjk = stacks_c[2 + rb.body_root.shape[0]:]  # after the roots' centres: GJK's work rows
     cap = hits.shape[0]
     nbody = rb.body_root.shape[0]
     for s in range(states.shape[0]):
@@ -367,7 +529,7 @@ def check_run(rb, ob, mask, active, pairs, tb, states, rows, stop_at_first_state
                     elif _in_grid(rb, b, rot, pos, ob.point[k]):
                         kind = HIT_INSIDE
                     if kind >= 0 and rb.hull_count[b] > 0:
-                        verdict = _hull_vs_primitive(rb, ob, b, rot, pos, k)
+                        verdict = _hull_vs_primitive(rb, ob, b, rot, pos, k, gjk)
                         if verdict == 0:
                             kind = -1
                         elif verdict == 2:
@@ -426,7 +588,7 @@ def scratch_arrays(n_joints: int, n_bodies: int, nv: int) -> list[np.ndarray]:
     bodies shares one set: the kernels hold the GIL (two calls never overlap), and every call
     writes what it reads from them before reading it."""
     return [np.zeros((n_joints, 3, 3)), np.zeros((n_joints, 3)), np.zeros((n_bodies, 3, 3)), np.zeros((n_bodies, 3)),
-            np.zeros((2, _STACK), np.int64), np.zeros((2 + n_bodies, 3)),  # two work points, each root's centre
+            np.zeros((2, _STACK), np.int64), np.zeros((2 + n_bodies + GJK_ROWS, 3)),  # 2 work points, roots, GJK
             np.zeros((_CHUNK, nv)), np.zeros(_CHUNK, np.int64), np.zeros(_CHUNK, np.uint8),
             np.zeros(_ORDER_MAX, np.int64), np.zeros(2 * _ORDER_MAX + 2, np.int64),
             np.zeros(2 * _ORDER_MAX + 2, np.int64)]
