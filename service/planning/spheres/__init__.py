@@ -50,10 +50,14 @@ triangles). All tests use exact geometry up to a ``margin_m`` = 0.1 mm slack add
    the kernel looks for a plane with more than ``HULL_MARGIN_M`` (0.1 mm) of room on each side:
    along the obstacle's axes (every hull vertex projected) and along the hull's face normals
    (each plane's offset bounds the vertices; the solid's extent along a direction is closed
-   form). Such a plane proves the two solids apart, so the pair is dropped, as coal would
-   find it. A hull vertex more than 10 um inside an obstacle that is exactly its world
-   object's shape proves contact (``HIT_CERTAIN``): the core needs no exact check to refuse
-   the state. Anything else stays a "maybe".
+   form), then along the directions GJK finds (two edges are often the closest features).
+   Such a plane proves the two solids apart, so the pair is dropped, as coal would find it.
+   A hull vertex more than 10 um inside an obstacle that is exactly its world object's shape,
+   or a point of the hull that GJK finds within 10 um of it, proves contact (``HIT_CERTAIN``):
+   the core needs no exact check to refuse the state (it counts 50 um as contact). Neither
+   GJK verdict rests on its convergence: the plane's room is the support functions' own
+   bound, the point a convex combination of hull and solid points. Anything else stays a
+   "maybe".
 7. Edges: states are checked at an L-inf joint step <= ``max_step_rad``, the same discrete
    guarantee as the core's mesh checks (see ``checker.py`` of the core); the spheres make no
    claim between checked states.
