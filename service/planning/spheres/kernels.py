@@ -1,7 +1,7 @@
 """The compiled checks: one state, a batch of states, and polylines in bisection order.
 
 All functions are compiled with numba (cached); the Python side calls them once per batch or
-per edge (a Python -> numba call costs ~4.5 us, one MBM Panda state ~1 us). Hits are rows
+per edge (a call through an entry point costs ~0.6 us, one MBM Panda state ~0.3-1 us). Hits are rows
 ``(kind, a, b)``:
 
 - HIT_OBSTACLE  (0, body, obstacle): a fine sphere of ``body`` meets obstacle ``obstacle``.
