@@ -44,9 +44,8 @@ def test_every_packed_array_comes_back_as_it_went_in() -> None:
         rng.normal(size=13),
     ]
     f, i, u, layout = flat.pack(arrays)
-    buffers = {np.dtype(np.float64): f, np.dtype(np.int64): i, np.dtype(np.uint8): u}
     for k, a in enumerate(arrays):
-        buf = buffers[a.dtype if a.dtype == np.uint8 else np.dtype(np.int64) if a.dtype.kind in "iu" else np.dtype(np.float64)]
+        buf = u if a.dtype == np.uint8 else i if a.dtype.kind in "iu" else f  # as pack() sorts them
         out = np.full(a.shape, 99, a.dtype)
         copy = {1: _copy1, 2: _copy2, 3: _copy3}[a.ndim]
         shape = copy(buf, layout, k, out)

@@ -17,6 +17,9 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numba.core import cgutils, types  # lowering internals, present since numba 0.49
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 from .jit import HOT
 from .kernels import (
@@ -97,39 +100,22 @@ def _view_intrinsic(ndim: int) -> Any:
     return view
 
 
-try:  # numba's lowering internals: a numba without them gets the slower slices and reshapes
-    from numba.core import cgutils, types
-    from numba.extending import intrinsic
-    from numba.np.arrayobj import make_array, populate_array
+_view1, _view2, _view3 = _view_intrinsic(1), _view_intrinsic(2), _view_intrinsic(3)
 
-    _view1, _view2, _view3 = _view_intrinsic(1), _view_intrinsic(2), _view_intrinsic(3)
 
-    @nb.njit(cache=True, inline="always")
-    def _v1(buf, layout, k):
-        return _view1(buf, layout[k, 1], (layout[k, 2] * layout[k, 3] * layout[k, 4],))
+@nb.njit(cache=True, inline="always")
+def _v1(buf, layout, k):
+    return _view1(buf, layout[k, 1], (layout[k, 2] * layout[k, 3] * layout[k, 4],))
 
-    @nb.njit(cache=True, inline="always")
-    def _v2(buf, layout, k):
-        return _view2(buf, layout[k, 1], (layout[k, 2], layout[k, 3]))
 
-    @nb.njit(cache=True, inline="always")
-    def _v3(buf, layout, k):
-        return _view3(buf, layout[k, 1], (layout[k, 2], layout[k, 3], layout[k, 4]))
+@nb.njit(cache=True, inline="always")
+def _v2(buf, layout, k):
+    return _view2(buf, layout[k, 1], (layout[k, 2], layout[k, 3]))
 
-except ImportError:
 
-    @nb.njit(cache=True, inline="always")
-    def _v1(buf, layout, k):
-        o = layout[k, 1]
-        return buf[o : o + layout[k, 2] * layout[k, 3] * layout[k, 4]]
-
-    @nb.njit(cache=True, inline="always")
-    def _v2(buf, layout, k):
-        return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3]))
-
-    @nb.njit(cache=True, inline="always")
-    def _v3(buf, layout, k):
-        return _v1(buf, layout, k).reshape((layout[k, 2], layout[k, 3], layout[k, 4]))
+@nb.njit(cache=True, inline="always")
+def _v3(buf, layout, k):
+    return _view3(buf, layout[k, 1], (layout[k, 2], layout[k, 3], layout[k, 4]))
 
 
 @nb.njit(inline="always", **HOT)
