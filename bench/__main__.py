@@ -38,6 +38,9 @@ from .verify import CheckOptions
 BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
 RESULTS_MD = BENCH_DIR / "RESULTS.md"
+DEFAULT_PREEMPT_TICK_MS = 1.0
+"""The server's --preempt-tick where the kernel permits it: ping p99 2.3-2.7 ms at 1-8 clients
+against 3.3-5.2 without; 0.5 ms read 1.7-2.1 (bench/RESULTS.md, session 16)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +81,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--server-realtime", choices=("auto", "on", "off"), default="auto",
                         help="serve with --realtime-priority 1 (the event loop and ZMQ I/O threads under "
                              "SCHED_RR); auto: where the kernel permits it (default)")
+    parser.add_argument("--server-preempt-tick", type=float, default=None, metavar="MS",
+                        help="serve with --preempt-tick MS (a SCHED_FIFO tick on every CPU while plans run); "
+                             f"default {DEFAULT_PREEMPT_TICK_MS:g} where real-time scheduling is permitted, else 0 (off)")
     parser.add_argument("--prober-realtime", action="store_true",
                         help="run the concurrency prober under SCHED_RR (a diagnosis: the ping figure then "
                              "leaves out the prober's own wait for a core)")
@@ -205,10 +211,14 @@ def main(argv: list[str] | None = None) -> int:
     judge = Judge(accel, options)
     rt = realtime_priority(args.server_realtime)
     results["server_realtime_priority"] = rt
+    tick_ms = args.server_preempt_tick
+    if tick_ms is None:
+        tick_ms = DEFAULT_PREEMPT_TICK_MS if realtime_permitted() else 0.0
+    results["server_preempt_tick_ms"] = tick_ms
 
     if "mbm" in suites:
         warmup = problems[:4]
-        server_options = ServerOptions(workers=args.workers, realtime_priority=rt,
+        server_options = ServerOptions(workers=args.workers, realtime_priority=rt, preempt_tick_ms=tick_ms,
                                        log_path=workdir / "server-mbm.log")
         parts = server_parts(problems, rounds, PARTS_PER_PASS if run_mplib else 1)
         log(f"{len(problems)} problems, {rounds} server passes in {len(parts)} parts; "
@@ -268,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
                 for p in results["summary"] if p != "mplib"}
 
     if "concurrency" in suites or "memory" in suites:
-        server_options = ServerOptions(workers=args.workers, realtime_priority=rt,
+        server_options = ServerOptions(workers=args.workers, realtime_priority=rt, preempt_tick_ms=tick_ms,
                                        log_path=workdir / "server-load.log")
         with ServerProcess(server_options) as server:
             results["load_server_command"] = " ".join(server.command)

@@ -17,6 +17,12 @@ PLANNER_LABELS = {"plansidecar": "plansidecar (server + client)", "core-in-proce
                   "mplib": "mplib 0.2.1 plan_qpos"}
 
 
+def _tick_note(period_ms: float | None) -> str:
+    if not period_ms:
+        return ""
+    return f"; a {period_ms:g} ms preempt tick on every CPU while plans run (the server's --preempt-tick)"
+
+
 def _f(value: Any, digits: int = 1) -> str:
     if value is None:
         return "–"
@@ -127,6 +133,7 @@ def concurrency_table(results: dict[str, Any]) -> list[str]:
              "plans over all its blocks' wall time; the blocks column gives each). One pool of client processes "
              "serves every level, so none starts or exits while anything is measured"
              f"{'; event loop and ZMQ I/O threads under SCHED_RR' if results.get('server_realtime_priority') else ''}"
+             f"{_tick_note(results.get('server_preempt_tick_ms'))}"
              f"; a prober process ({'SCHED_RR' if c.get('prober_realtime') else 'default policy'}) pings every "
              f"{interval_ms:g} ms, "
              "and a block counts the pings sent between its first client's start and its last client's end. "

@@ -33,6 +33,8 @@ class ServerOptions:
     """None: the server's default (one per core)."""
     realtime_priority: int = 0
     """The server's --realtime-priority (0: not passed)."""
+    preempt_tick_ms: float = 0.0
+    """The server's --preempt-tick (0: not passed)."""
     extra_args: Sequence[str] = field(default_factory=tuple)
     log_path: Path | None = None
     startup_timeout_s: float = 120.0
@@ -59,6 +61,8 @@ def serve_command(port: int, options: ServerOptions) -> list[str]:
         command += ["--workers", str(options.workers)]
     if options.realtime_priority:
         command += ["--realtime-priority", str(options.realtime_priority)]
+    if options.preempt_tick_ms:
+        command += ["--preempt-tick", f"{options.preempt_tick_ms:g}"]
     return command + list(options.extra_args)
 
 

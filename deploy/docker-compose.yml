@@ -24,6 +24,8 @@ services:
       PLANSIDECAR_API_TOKEN: "${PLANSIDECAR_API_TOKEN:?set PLANSIDECAR_API_TOKEN (openssl rand -hex 32)}"
       # Event loop under SCHED_RR, so ping and replies preempt busy workers; with the ulimit below.
       # PLANSIDECAR_REALTIME_PRIORITY: "1"
+      # And a 1 ms tick on every CPU while plans fill them (the same ulimit):
+      # PLANSIDECAR_PREEMPT_TICK_MS: "1"
     # ulimits:
     #   rtprio: 1
     volumes:

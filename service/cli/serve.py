@@ -67,6 +67,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help="run the event loop and ZMQ I/O threads SCHED_RR at priority N (1-99), so ping and "
                            "replies never wait for a core behind busy workers; needs CAP_SYS_NICE or "
                            "RLIMIT_RTPRIO >= N [PLANSIDECAR_REALTIME_PRIORITY, default 0: off]")
+    work.add_argument("--preempt-tick", type=float, metavar="MS",
+                      help="while the plans in flight fill every CPU, wake a SCHED_FIFO thread on each every MS ms, so threads of other "
+                           "processes (agents, health probes) woken behind a busy worker get the core without "
+                           "waiting for the kernel's tick (4 ms at 250 Hz); needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 1 "
+                           "[PLANSIDECAR_PREEMPT_TICK_MS, default 0: off]")
     work.add_argument("--max-message-bytes", type=int, help="largest request accepted (ZMQ_MAXMSGSIZE) "
                       "[PLANSIDECAR_MAX_MESSAGE_BYTES, default 8 MiB]")
     work.add_argument("--default-planning-time", type=float, metavar="SECONDS",
@@ -168,6 +173,7 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
         worker_linger_ms=_pick(args.worker_linger, "PLANSIDECAR_WORKER_LINGER_MS", float, defaults.worker_linger_ms),
         realtime_priority=_pick(args.realtime_priority, "PLANSIDECAR_REALTIME_PRIORITY", int,
                                 defaults.realtime_priority),
+        preempt_tick_ms=_pick(args.preempt_tick, "PLANSIDECAR_PREEMPT_TICK_MS", float, defaults.preempt_tick_ms),
         max_message_bytes=_pick(args.max_message_bytes, "PLANSIDECAR_MAX_MESSAGE_BYTES", int, defaults.max_message_bytes),
         default_planning_time_s=_pick(args.default_planning_time, "PLANSIDECAR_DEFAULT_PLANNING_TIME", float,
                                       defaults.default_planning_time_s),

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from plansidecar.protocol.limits import MAX_MESSAGE_BYTES, MAX_PLANNING_TIME_S
 
 from ..planning.api import RobotSpec
+from .preempt_tick import MAX_PERIOD_MS as MAX_TICK_MS
+from .preempt_tick import MIN_PERIOD_MS as MIN_TICK_MS
 from .realtime import MAX_PRIORITY as MAX_REALTIME_PRIORITY
 
 MAX_WORKER_LINGER_MS = 50.0
@@ -49,6 +51,13 @@ class ServerConfig:
     Ping and replies then never wait for a core behind busy workers: worst-level bench ping p99
     3.97-5.31 ms against 5.91-7.55 ms in three alternating runs (bench/RESULTS.md, session 7).
     Needs CAP_SYS_NICE or RLIMIT_RTPRIO; the server refuses to start without it."""
+    preempt_tick_ms: float = 0.0
+    """While the plans in flight fill every CPU, a SCHED_FIFO thread on each wakes this often (0: off).
+
+    A woken thread of another process (an agent, a health probe) otherwise often waits behind
+    a worker for the kernel's next tick, 4 ms apart at 250 Hz: bench ping p99 at 1-8 clients
+    1.7-2.7 ms with a 0.5-1 ms tick against 3.3-5.2 ms without (bench/RESULTS.md, session 16).
+    Needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 1; the server refuses to start without it."""
     max_message_bytes: int = MAX_MESSAGE_BYTES
     """ZMQ_MAXMSGSIZE: ZMQ drops (and disconnects) a peer sending a larger frame."""
     default_planning_time_s: float = 5.0
@@ -100,6 +109,8 @@ class ServerConfig:
             raise ConfigError(f"--worker-linger must be in [0, {MAX_WORKER_LINGER_MS:g}] ms")
         if not 0 <= self.realtime_priority <= MAX_REALTIME_PRIORITY:
             raise ConfigError(f"--realtime-priority must be in [0, {MAX_REALTIME_PRIORITY}] (0: off)")
+        if self.preempt_tick_ms and not MIN_TICK_MS <= self.preempt_tick_ms <= MAX_TICK_MS:
+            raise ConfigError(f"--preempt-tick must be 0 (off) or in [{MIN_TICK_MS:g}, {MAX_TICK_MS:g}] ms")
         if self.max_message_bytes < 1024:
             raise ConfigError("--max-message-bytes must be at least 1024")
         if not 0 < self.default_planning_time_s <= self.max_planning_time_s:

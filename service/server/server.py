@@ -21,6 +21,7 @@ from .auth import TokenGate
 from .config import ConfigError, ServerConfig
 from .dispatch import Dispatcher
 from .handlers import Handlers
+from .preempt_tick import PreemptTick, PreemptTickError
 from .state import ServerState
 from .workers import WorkerPool, WorkerStartError
 
@@ -43,6 +44,7 @@ class Server:
         self._context: zmq.Context[zmq.Socket[bytes]] | None = None
         self._socket: zmq.Socket[bytes] | None = None
         self._pool: WorkerPool | None = None
+        self._tick: PreemptTick | None = None
         self._dispatcher: Dispatcher | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._reading = False
@@ -68,8 +70,10 @@ class Server:
             logger.warning("serving %s without an api token (--insecure): anyone who reaches it may plan",
                            config.endpoint)
         self._bind_maybe_realtime()  # before loading workers, so a taken port fails at once
+        self._start_preempt_tick()  # likewise a missing privilege
         self._pool = WorkerPool(config.robot, config.worker_count, config.max_queue, log_level=config.log_level,
-                                linger_s=config.worker_linger_ms / 1000)
+                                linger_s=config.worker_linger_ms / 1000,
+                                on_dispatch=self._tick.busy if self._tick is not None else None)
         info = await self._pool.start(config.worker_start_timeout_s)
         handlers = Handlers(config, self._pool, info, self.state)
         gate = TokenGate(config.api_token, config.bad_token_limit, config.bad_token_window_s)
@@ -79,9 +83,9 @@ class Server:
         print(f"plansidecar: serving {info.name} on {config.endpoint} with {config.worker_count} workers"
               f"{' (api token required)' if gate.enabled else ''}"
               f"{f' (CURVE encrypted, server public key {curve})' if curve else ''}", flush=True)
-        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s curve=%s realtime_priority=%d",
-                    info.name, config.endpoint, config.worker_count, config.max_queue, gate.enabled,
-                    curve is not None, config.realtime_priority)
+        logger.info("ready robot=%s endpoint=%s workers=%d max_queue=%d auth=%s curve=%s realtime_priority=%d "
+                    "preempt_tick_ms=%g", info.name, config.endpoint, config.worker_count, config.max_queue,
+                    gate.enabled, curve is not None, config.realtime_priority, config.preempt_tick_ms)
 
     async def main_loop(self) -> None:
         await self._exit.wait()
@@ -131,6 +135,15 @@ class Server:
             realtime.apply_to_threads(priority, self._bind)
         except realtime.RealtimeError as exc:
             raise ConfigError(f"--realtime-priority {priority}: {exc}") from exc
+
+    def _start_preempt_tick(self) -> None:
+        period_ms = self.config.preempt_tick_ms
+        if not period_ms:
+            return
+        try:
+            self._tick = PreemptTick.start(period_ms, lambda: self._pool.running if self._pool is not None else 0)
+        except PreemptTickError as exc:
+            raise ConfigError(f"--preempt-tick {period_ms:g}: {exc}") from exc
 
     def _bind(self) -> None:
         config = self.config
@@ -220,6 +233,8 @@ class Server:
             self._dispatcher.close()
         if self._pool is not None:
             await self._pool.stop(2.0)
+        if self._tick is not None:
+            self._tick.close()
         if self._socket is not None:
             await asyncio.sleep(0)  # callbacks due this tick still send their replies
             self._socket.close(SEND_LINGER_MS)

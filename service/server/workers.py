@@ -22,6 +22,7 @@ import multiprocessing
 import os
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from multiprocessing.process import BaseProcess
 from multiprocessing.reduction import ForkingPickler
@@ -115,8 +116,10 @@ class _Worker:
 
 class WorkerPool:
     def __init__(self, spec: RobotSpec, size: int, max_queue: int, *, log_level: str = "INFO",
-                 linger_s: float = 0.0) -> None:
+                 linger_s: float = 0.0, on_dispatch: Callable[[], None] | None = None) -> None:
         self._spec = spec
+        self._on_dispatch = on_dispatch
+        """Called each time a worker takes a job (the preempt tick's switch)."""
         self._linger_s = linger_s
         self._size = size
         self._max_queue = max_queue
@@ -265,6 +268,8 @@ class WorkerPool:
                 self._queue.appendleft(ticket)
                 continue
             worker.ticket = ticket
+            if self._on_dispatch is not None:
+                self._on_dispatch()
             ticket.worker = worker.index
             ticket.started_at = time.monotonic()
             ticket.timer = loop.call_later(ticket.deadline_s, self._on_deadline, worker, ticket)
