@@ -39,8 +39,9 @@ BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
 RESULTS_MD = BENCH_DIR / "RESULTS.md"
 DEFAULT_PREEMPT_TICK_MS = 1.0
-"""The server's --preempt-tick where the kernel permits it: ping p99 2.3-2.7 ms at 1-8 clients
-against 3.3-5.2 without; 0.5 ms read 1.7-2.1 (bench/RESULTS.md, session 16)."""
+"""The server's --preempt-tick where the kernel permits it: ping p99 2.34-2.73 ms at 1-8 clients
+against 4.61-5.17 ms without; 0.5 ms read 1.96-2.08 ms at twice the wake-ups (bench/RESULTS.md,
+session 16)."""
 
 
 @dataclass(frozen=True, slots=True)

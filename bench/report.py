@@ -20,7 +20,7 @@ PLANNER_LABELS = {"plansidecar": "plansidecar (server + client)", "core-in-proce
 def _tick_note(period_ms: float | None) -> str:
     if not period_ms:
         return ""
-    return f"; a {period_ms:g} ms preempt tick on every CPU while plans run (the server's --preempt-tick)"
+    return f"; a {period_ms:g} ms preempt tick on every CPU while the plans fill them (the server's --preempt-tick)"
 
 
 def _f(value: Any, digits: int = 1) -> str:

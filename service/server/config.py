@@ -55,8 +55,8 @@ class ServerConfig:
     """While the plans in flight fill every CPU, a SCHED_FIFO thread on each wakes this often (0: off).
 
     A woken thread of another process (an agent, a health probe) otherwise often waits behind
-    a worker for the kernel's next tick, 4 ms apart at 250 Hz: bench ping p99 at 1-8 clients
-    1.7-2.7 ms with a 0.5-1 ms tick against 3.3-5.2 ms without (bench/RESULTS.md, session 16).
+    a worker for the kernel's next tick, 4 ms apart at 250 Hz: bench ping p99 at 2 and 8 clients
+    2.05-2.76 ms with a 1 ms tick against 3.39-5.45 ms without (bench/RESULTS.md, session 16).
     Needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 1; the server refuses to start without it."""
     max_message_bytes: int = MAX_MESSAGE_BYTES
     """ZMQ_MAXMSGSIZE: ZMQ drops (and disconnects) a peer sending a larger frame."""

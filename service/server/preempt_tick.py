@@ -2,19 +2,19 @@
 
 With the workers holding every core, a thread of another process that wakes up (an agent's ZMQ
 I/O thread, a health probe) is queued behind a worker, and the fair scheduler often does not
-switch to it until its next tick: 4 ms apart on a 250 Hz kernel, whatever the worker's nice
-value or policy, since each session's processes compete as one group (autogroup) and the
-woken group may owe time. A kernel trace of the bench's prober showed exactly that: waits of
-2-5 ms behind a worker, ended by the next tick or by any real-time thread that ran on the core.
+switch to it until its next tick: 4 ms apart on a 250 Hz kernel. A kernel trace of the bench's
+prober showed waits of 2-5 ms behind a worker, each ended by the next tick or by a real-time
+thread that ran on the core. The worker's nice value or policy did not change it: the server
+and an agent run in sessions of their own, so the kernel weighs them as groups (autogroup).
 
 So the server starts one small process whose threads, one per CPU and pinned there, sleep
 ``period`` at SCHED_FIFO priority 1 in a loop. Each wake-up preempts the worker for a few
 microseconds, and when the thread sleeps again the kernel picks afresh: a woken thread that
 has waited gets its core. Priority 1 never preempts the server's own real-time event loop.
 The ticks run only while the plans in flight fill every CPU (switched on at a dispatch that
-makes them, off once fewer have run for ``hold_s``): with a core free a woken thread goes there,
-and at one client the ticks cost ~2 ms per plan on the bench VM while an idle server would pay
-~2 % of each core for nothing (bench/RESULTS.md, session 16).
+makes them, off once fewer have run for ``hold_s``): below that they cost the bench VM's
+1-client level ~2 ms per plan, and an idle server would pay ~2 % of each core for nothing
+(bench/RESULTS.md, session 16).
 
 The child is this file run as a script: it imports only the standard library, dies with the
 server (PR_SET_PDEATHSIG), and reads ``1`` (tick) / ``0`` (pause) from its stdin.
