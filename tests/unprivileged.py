@@ -6,6 +6,7 @@ import ctypes
 import os
 import resource
 import subprocess
+import sys
 from typing import Any
 
 import pytest
@@ -33,3 +34,12 @@ def run_unprivileged(command: list[str], rtprio: int = 0, **kwargs: Any) -> subp
         raise  # a hang is the test's failure, not a machine it cannot run on
     except subprocess.SubprocessError as exc:  # the preexec_fn failed: root without CAP_SETPCAP, say
         pytest.skip(f"cannot start a process without CAP_SYS_NICE here ({exc})")
+
+
+def serve_unprivileged(*flags: str, port: int) -> subprocess.CompletedProcess[str]:
+    """``plansidecar serve --robot panda`` with ``flags``, without the privilege and without any
+    PLANSIDECAR_ setting from the environment: it is expected to refuse and exit."""
+    command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot", "panda", "--port", str(port),
+               *flags]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PLANSIDECAR_")}
+    return run_unprivileged(command, 0, timeout=120, env=env)

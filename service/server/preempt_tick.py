@@ -89,14 +89,6 @@ class PreemptTick:
         os.set_blocking(process.stdin.fileno(), False)
         return cls(process, running, hold_s, len(os.sched_getaffinity(0)))
 
-    @property
-    def pid(self) -> int:
-        return self._process.pid
-
-    @property
-    def ticking(self) -> bool:
-        return self._ticking
-
     def busy(self) -> None:
         """A plan went to a worker: tick if the plans now fill the CPUs (from the event loop)."""
         if self._running() < self._cpus:

@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from server_peers import Peer, free_port, status_code, wait_until
 from slow_plans import caged_goal
-from unprivileged import run_unprivileged
+from unprivileged import serve_unprivileged
 
 from plansidecar.service.server import realtime
 from plansidecar.service.server.config import ConfigError, ServerConfig
@@ -97,10 +96,7 @@ def test_the_ticker_dies_with_a_killed_server(server_factory) -> None:
 
 
 def test_refused_with_a_clear_message_where_not_permitted() -> None:
-    command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot", "panda", "--port", str(free_port()),
-               "--preempt-tick", "1"]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PLANSIDECAR_")}
-    done = run_unprivileged(command, 0, timeout=120, env=env)
+    done = serve_unprivileged("--preempt-tick", "1", port=free_port())
     assert done.returncode == 1
     assert "--preempt-tick 1: SCHED_FIFO priority 1 refused: needs CAP_SYS_NICE or an RLIMIT_RTPRIO" in done.stderr
     assert "Traceback" not in done.stderr

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from server_peers import free_port
-from unprivileged import run_unprivileged
+from unprivileged import run_unprivileged, serve_unprivileged
 
 from plansidecar.service.server import realtime
 from plansidecar.service.server.config import ConfigError, ServerConfig
@@ -55,10 +55,7 @@ def test_default_server_stays_at_the_default_policy(plansidecar_server) -> None:
 
 
 def test_refused_with_a_clear_message_where_not_permitted() -> None:
-    command = [sys.executable, "-m", "plansidecar.service", "serve", "--robot", "panda", "--port", str(free_port()),
-               "--realtime-priority", "1"]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PLANSIDECAR_")}
-    done = run_unprivileged(command, 0, timeout=120, env=env)
+    done = serve_unprivileged("--realtime-priority", "1", port=free_port())
     assert done.returncode == 1
     assert "--realtime-priority 1: SCHED_RR priority 1 refused: needs CAP_SYS_NICE or an RLIMIT_RTPRIO" in done.stderr
     assert "Traceback" not in done.stderr
