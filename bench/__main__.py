@@ -83,7 +83,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="serve with --realtime-priority 1 (the event loop and ZMQ I/O threads under "
                              "SCHED_RR); auto: where the kernel permits it (default)")
     parser.add_argument("--server-preempt-tick", type=float, default=None, metavar="MS",
-                        help="serve with --preempt-tick MS (a SCHED_FIFO tick on every CPU while plans run); "
+                        help="serve with --preempt-tick MS (a SCHED_FIFO tick on every CPU while the plans fill them); "
                              f"default {DEFAULT_PREEMPT_TICK_MS:g} where real-time scheduling is permitted, else 0 (off)")
     parser.add_argument("--prober-realtime", action="store_true",
                         help="run the concurrency prober under SCHED_RR (a diagnosis: the ping figure then "

@@ -26,6 +26,7 @@ import asyncio
 import ctypes
 import logging
 import os
+import queue
 import select
 import signal
 import subprocess
@@ -41,8 +42,8 @@ TICK_PRIORITY = 1
 
 MIN_PERIOD_MS, MAX_PERIOD_MS = 0.1, 100.0
 
-PERMISSION_HINT = ("needs CAP_SYS_NICE or an RLIMIT_RTPRIO of at least 1 "
-                   "(systemd: LimitRTPRIO=1 and RestrictRealtime=no; docker: --ulimit rtprio=1 or --cap-add SYS_NICE)")
+_REFUSED = "refused"
+"""What the ticker reports when the kernel refuses SCHED_FIFO for lack of privilege."""
 
 _PR_SET_PDEATHSIG = 1
 _PR_SET_NAME = 15
@@ -61,9 +62,9 @@ class PreemptTick:
         self._running = running
         self._hold_s = hold_s
         self._cpus = cpus
-        self._ticking = False
         self._last_busy = 0.0
         self._check: asyncio.TimerHandle | None = None
+        """The pending look at whether to pause: set exactly while the ticks run."""
 
     @classmethod
     def start(cls, period_ms: float, running: Callable[[], int], *, hold_s: float = 0.1,
@@ -85,7 +86,12 @@ class PreemptTick:
         if line != "ready":
             process.kill()
             process.wait()
-            raise PreemptTickError(line.removeprefix("error: ") or f"no answer from the ticker in {timeout_s:g} s")
+            reason = line.removeprefix("error: ") or f"no answer from the ticker in {timeout_s:g} s"
+            if reason == _REFUSED:
+                from .realtime import PERMISSION_HINT  # here: the ticker runs this file as a script
+
+                reason = f"SCHED_FIFO priority {TICK_PRIORITY} refused: " + PERMISSION_HINT.format(priority=TICK_PRIORITY)
+            raise PreemptTickError(reason)
         os.set_blocking(process.stdin.fileno(), False)
         return cls(process, running, hold_s, len(os.sched_getaffinity(0)))
 
@@ -94,14 +100,13 @@ class PreemptTick:
         if self._running() < self._cpus:
             return
         self._last_busy = time.monotonic()
-        if not self._ticking and self._send(b"1"):
-            self._ticking = True
+        if self._check is None and self._send(b"1"):
             self._check = asyncio.get_running_loop().call_later(self._hold_s, self._maybe_pause)
 
     def close(self) -> None:
         if self._check is not None:
             self._check.cancel()
-        self._ticking = False
+            self._check = None
         if self._process.poll() is None:
             self._process.kill()  # nothing to flush: it only sleeps
             self._process.wait()
@@ -116,7 +121,6 @@ class PreemptTick:
         idle_for = now - self._last_busy
         if idle_for >= self._hold_s:
             self._check = None
-            self._ticking = False
             self._send(b"0")
             return
         self._check = asyncio.get_running_loop().call_later(max(self._hold_s - idle_for, 0.01), self._maybe_pause)
@@ -145,19 +149,17 @@ def _die_with(parent: int) -> None:
         os._exit(0)
 
 
-def _tick(cpu: int, period_s: float, active: threading.Event, started: list[str | None],
-          done: threading.Semaphore) -> None:
+def _tick(cpu: int, period_s: float, active: threading.Event, started: queue.SimpleQueue[str | None]) -> None:
     reason: str | None = None
     _libc.prctl(_PR_SET_NAME, f"plansidecar-t{cpu}".encode()[:15], 0, 0, 0)  # as top -H shows it
     try:
         os.sched_setaffinity(0, {cpu})  # pid 0: this thread
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(TICK_PRIORITY))
     except PermissionError:
-        reason = f"SCHED_FIFO priority {TICK_PRIORITY} refused: {PERMISSION_HINT}"
+        reason = _REFUSED
     except OSError as exc:
         reason = f"CPU {cpu}: {exc.strerror}"
-    started.append(reason)
-    done.release()
+    started.put(reason)
     if reason is not None:
         return
     while True:
@@ -170,14 +172,11 @@ def main(argv: list[str]) -> int:
     _die_with(parent)
     cpus = sorted(os.sched_getaffinity(0))
     active = threading.Event()
-    started: list[str | None] = []
-    done = threading.Semaphore(0)
+    started: queue.SimpleQueue[str | None] = queue.SimpleQueue()
     for cpu in cpus:
-        threading.Thread(target=_tick, args=(cpu, period_ms / 1000, active, started, done),
+        threading.Thread(target=_tick, args=(cpu, period_ms / 1000, active, started),
                          name=f"tick-cpu{cpu}", daemon=True).start()
-    for _ in cpus:
-        done.acquire()
-    refused = next((reason for reason in started if reason is not None), None)
+    refused = next((reason for reason in [started.get() for _ in cpus] if reason is not None), None)
     print("ready" if refused is None else f"error: {refused}", flush=True)
     if refused is not None:
         return 1

@@ -40,3 +40,6 @@ def test_bench_plans_three_problems_through_the_server_and_judges_each(tmp_path:
     # auto: the server's event loop runs SCHED_RR where the kernel permits it, and the record says so
     assert results["server_realtime_priority"] in (0, 1)
     assert ("--realtime-priority 1" in results["server_command"]) == (results["server_realtime_priority"] == 1)
+    # and so does the preempt tick (1 ms where permitted, else off)
+    assert results["server_preempt_tick_ms"] in (0, 1)
+    assert ("--preempt-tick 1" in results["server_command"]) == (results["server_preempt_tick_ms"] == 1)
